@@ -1,0 +1,1 @@
+//! Action definitions (being written).

@@ -1,0 +1,1 @@
+//! Execution of trees with Mistreevous semantics (being written).

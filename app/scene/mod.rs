@@ -1,0 +1,1 @@
+//! Scenes: the environment JSON and its simulation extension (being written).

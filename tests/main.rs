@@ -1,0 +1,12 @@
+//! The one integration-test binary: every test module links once.
+
+mod actions;
+mod btcpp;
+mod cli;
+mod conformance;
+mod edit;
+mod exec;
+mod json_format;
+mod mdsl;
+mod scene;
+mod verify;
