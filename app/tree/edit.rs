@@ -191,7 +191,11 @@ impl Editor {
             let old_parent = n.parent;
             let mut index = index;
             if old_parent == Some(new_parent) {
-                let cur = t.children(new_parent).iter().position(|&c| c == id).unwrap_or(0);
+                let cur = t
+                    .children(new_parent)
+                    .iter()
+                    .position(|&c| c == id)
+                    .unwrap_or(0);
                 if index > cur {
                     index -= 1;
                 }

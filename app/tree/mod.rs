@@ -136,9 +136,10 @@ impl Tree {
 
     /// The root named `name`.
     pub fn named_root(&self, name: &str) -> Option<NodeId> {
-        self.roots.iter().copied().find(
-            |&r| matches!(&self.node(r).kind, NodeKind::Root { name: Some(n) } if n == name),
-        )
+        self.roots
+            .iter()
+            .copied()
+            .find(|&r| matches!(&self.node(r).kind, NodeKind::Root { name: Some(n) } if n == name))
     }
 
     /// The children of a node in order (empty for a stale id).
@@ -239,15 +240,6 @@ impl Tree {
                 Some((None, i))
             }
         }
-    }
-
-    /// Inserts a root at a position in the root list.
-    pub(crate) fn insert_root(&mut self, id: NodeId, index: usize) {
-        let i = index.min(self.roots.len());
-        if let Some(n) = self.get_mut(id) {
-            n.parent = None;
-        }
-        self.roots.insert(i, id);
     }
 
     /// Whether two trees have the same structure and values, ignoring ids and source positions.

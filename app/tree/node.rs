@@ -3,6 +3,9 @@
 use std::fmt;
 
 /// One argument value of a leaf, guard or callback, as Mistreevous knows them.
+///
+/// Mistreevous rejects bare identifiers as arguments (only call names, root names and branch references are
+/// identifiers), so there is no identifier variant.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Arg {
     /// `null`.
@@ -13,8 +16,6 @@ pub enum Arg {
     Number(f64),
     /// A double-quoted string.
     Str(String),
-    /// A bare identifier such as `cup` (JSON has no such type and turns it into a string).
-    Ident(String),
     /// `$name`: a reference to a property of the agent, resolved when the node runs.
     PropRef(String),
 }
@@ -23,15 +24,14 @@ impl Arg {
     /// The argument as text, for leaves whose arguments name things (objects, assets, locations).
     pub fn as_text(&self) -> Option<&str> {
         match self {
-            Arg::Str(s) | Arg::Ident(s) => Some(s),
+            Arg::Str(s) => Some(s),
             _ => None,
         }
     }
 
-    /// Whether two arguments mean the same once written to JSON (an identifier equals the same string).
+    /// Whether two arguments are the same value (numbers compare by value, so `-0` equals `0`).
     pub fn same_value(&self, other: &Arg) -> bool {
         match (self, other) {
-            (Arg::Str(a) | Arg::Ident(a), Arg::Str(b) | Arg::Ident(b)) => a == b,
             (Arg::Number(a), Arg::Number(b)) => a == b || (a.is_nan() && b.is_nan()),
             _ => self == other,
         }
@@ -55,7 +55,6 @@ impl fmt::Display for Arg {
                 }
                 f.write_str("\"")
             }
-            Arg::Ident(s) => f.write_str(s),
             Arg::PropRef(s) => write!(f, "${s}"),
         }
     }
@@ -96,7 +95,11 @@ impl Call {
     pub fn same_value(&self, other: &Call) -> bool {
         self.name == other.name
             && self.args.len() == other.args.len()
-            && self.args.iter().zip(&other.args).all(|(a, b)| a.same_value(b))
+            && self
+                .args
+                .iter()
+                .zip(&other.args)
+                .all(|(a, b)| a.same_value(b))
     }
 }
 
@@ -291,7 +294,7 @@ impl NodeKind {
         }
     }
 
-    /// Whether two kinds are equal once written to JSON (identifier and string arguments compare equal).
+    /// Whether two kinds are the same, comparing numbers by value.
     pub fn same_value(&self, other: &NodeKind) -> bool {
         match (self, other) {
             (NodeKind::Action(a), NodeKind::Action(b))
@@ -304,7 +307,9 @@ impl NodeKind {
     pub fn label(&self) -> String {
         match self {
             NodeKind::Root { name: Some(n) } => format!("root [{n}]"),
-            NodeKind::Action(c) | NodeKind::Condition(c) => format!("{} {}", self.keyword(), c.name),
+            NodeKind::Action(c) | NodeKind::Condition(c) => {
+                format!("{} {}", self.keyword(), c.name)
+            }
             NodeKind::Repeat { iterations: c }
             | NodeKind::Retry { attempts: c }
             | NodeKind::Wait { duration: c } => match c {

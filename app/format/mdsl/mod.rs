@@ -1,14 +1,10 @@
-//! MDSL, the Mistreevous tree language: parser and canonical printer (being written).
+//! MDSL, the Mistreevous tree language: a parser that accepts what Mistreevous 4.3 accepts, and a printer
+//! with one canonical layout.
 
-use super::ParseError;
-use crate::tree::Tree;
+mod lexer;
+mod parser;
+mod printer;
 
-/// Parses an MDSL definition into a tree.
-pub fn parse(_text: &str) -> Result<Tree, ParseError> {
-    Err(ParseError::new(1, 1, "MDSL parser not written yet"))
-}
-
-/// Prints a tree in the canonical MDSL layout.
-pub fn print(_tree: &Tree) -> String {
-    String::new()
-}
+pub use lexer::{js_number, JsNumber};
+pub use parser::parse;
+pub use printer::{node_head, print, print_subtree};

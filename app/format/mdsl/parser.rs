@@ -1,0 +1,662 @@
+//! The MDSL parser: accepts and rejects what Mistreevous 4.3 accepts and rejects, with line and column.
+//!
+//! It follows `convertMDSLToJSON` + `validateMDSLDefinition` + the tree build step of Mistreevous: the same
+//! token rules, argument rules, node rules and root/branch checks, reported at the offending token.
+
+use super::lexer::{js_number, tokenise, TokKind, Token};
+use crate::format::{line_col, ParseError};
+use crate::tree::{
+    Arg, Attributes, Call, Count, Family, Guard, Node, NodeId, NodeKind, Span, Tree,
+};
+
+/// An argument as written, before the node decides what it accepts.
+#[derive(Debug, Clone)]
+enum RawArg {
+    Value(Arg),
+    /// A number Mistreevous does not call an integer (`1.5`, `1e2`, `Infinity`).
+    NonInteger(f64),
+    Ident(String),
+}
+
+struct Parser<'a> {
+    text: &'a str,
+    toks: Vec<Token<'a>>,
+    pos: usize,
+    tree: Tree,
+}
+
+/// The largest count Mistreevous represents exactly (2^53).
+const MAX_COUNT: f64 = 9_007_199_254_740_992.0;
+
+/// Parses an MDSL definition; see the module docs for what is checked.
+pub fn parse(text: &str) -> Result<Tree, ParseError> {
+    let toks = tokenise(text)?;
+    let mut p = Parser {
+        text,
+        toks,
+        pos: 0,
+        tree: Tree::new(),
+    };
+    p.check_scopes()?;
+    p.nodes()?;
+    p.check_roots()?;
+    Ok(p.tree)
+}
+
+impl<'a> Parser<'a> {
+    fn err_at(&self, tok: usize, msg: impl Into<String>) -> ParseError {
+        let offset = self
+            .toks
+            .get(tok)
+            .map(|t| t.start)
+            .unwrap_or(self.text.len());
+        let (l, c) = line_col(self.text, offset);
+        ParseError::new(l, c, msg)
+    }
+
+    fn err_node(&self, id: NodeId, msg: impl Into<String>) -> ParseError {
+        let span = self.tree.get(id).and_then(|n| n.span).unwrap_or_default();
+        ParseError::new(span.line.max(1), span.col.max(1), msg)
+    }
+
+    /// Mistreevous counts braces before anything else.
+    fn check_scopes(&self) -> Result<(), ParseError> {
+        if self.toks.len() < 3 {
+            return Err(self.err_at(
+                self.toks.len(),
+                "invalid token count: a definition needs at least 'root {' and '}'",
+            ));
+        }
+        let mut open: Vec<usize> = Vec::new();
+        let mut extra_close = None;
+        let (mut opens, mut closes) = (0usize, 0usize);
+        for (i, t) in self.toks.iter().enumerate() {
+            if t.is('{') {
+                opens += 1;
+                open.push(i);
+            } else if t.is('}') {
+                closes += 1;
+                if open.pop().is_none() && extra_close.is_none() {
+                    extra_close = Some(i);
+                }
+            }
+        }
+        if opens != closes {
+            let at = if closes > opens {
+                extra_close.unwrap_or(self.toks.len())
+            } else {
+                *open.last().unwrap_or(&0)
+            };
+            return Err(self.err_at(
+                at,
+                format!("scope character mismatch: {opens} '{{' but {closes} '}}'"),
+            ));
+        }
+        Ok(())
+    }
+
+    fn nodes(&mut self) -> Result<(), ParseError> {
+        let mut stack: Vec<NodeId> = Vec::new();
+        while self.pos < self.toks.len() {
+            let at = self.pos;
+            let tok = &self.toks[at];
+            if tok.is('}') {
+                self.pos += 1;
+                let Some(id) = stack.pop() else {
+                    return Err(self.err_at(at, "unexpected '}' outside of any node"));
+                };
+                let end = self.toks[at].end;
+                if let Some(span) = self.tree.get_mut(id).and_then(|n| n.span.as_mut()) {
+                    span.end = end;
+                }
+                self.validate_popped(id)?;
+                continue;
+            }
+            let keyword = match &tok.kind {
+                TokKind::Word(w) => w.to_ascii_lowercase(),
+                _ => return Err(self.err_at(at, format!("unexpected token: {}", tok.text()))),
+            };
+            self.pos += 1;
+            let node = match keyword.as_str() {
+                "root" => self.root_node()?,
+                "succeed" => self.block_node(NodeKind::Succeed)?,
+                "fail" => self.block_node(NodeKind::Fail)?,
+                "flip" => self.block_node(NodeKind::Flip)?,
+                "sequence" => self.block_node(NodeKind::Sequence)?,
+                "selector" => self.block_node(NodeKind::Selector)?,
+                "parallel" => self.block_node(NodeKind::Parallel)?,
+                "race" => self.block_node(NodeKind::Race)?,
+                "all" => self.block_node(NodeKind::All)?,
+                "repeat" | "retry" => self.counted_node(&keyword)?,
+                "lotto" => self.lotto_node()?,
+                "action" | "condition" => self.call_node(&keyword)?,
+                "wait" => self.wait_node()?,
+                "branch" => self.branch_node()?,
+                _ => {
+                    return Err(self.err_at(
+                        at,
+                        format!("unexpected token: {}", tok_text(&self.toks[at])),
+                    ))
+                }
+            };
+            let (l, c) = line_col(self.text, self.toks[at].start);
+            let end = self.toks[self.pos - 1].end;
+            let mut node = node;
+            node.span = Some(Span {
+                line: l,
+                col: c,
+                start: self.toks[at].start,
+                end,
+            });
+            let is_root = matches!(node.kind, NodeKind::Root { .. });
+            let family = node.kind.family();
+            if is_root {
+                if !stack.is_empty() {
+                    return Err(self.err_at(at, "a root node cannot be the child of another node"));
+                }
+                let id = self.tree.alloc(node);
+                self.tree.add_root(id);
+                stack.push(id);
+                continue;
+            }
+            let Some(&parent) = stack.last() else {
+                return Err(self.err_at(at, "expected root node at base of definition"));
+            };
+            let p = self.tree.node(parent);
+            if p.kind.family() == Family::Decorator && !p.children.is_empty() {
+                return Err(self.err_at(
+                    at,
+                    format!(
+                        "a decorator node must only have a single child node ('{}' already has one)",
+                        p.kind.keyword()
+                    ),
+                ));
+            }
+            let id = self.tree.alloc(node);
+            self.tree.attach(parent, id);
+            if family != Family::Leaf {
+                stack.push(id);
+            }
+        }
+        if let Some(&open) = stack.last() {
+            return Err(self.err_node(open, "unexpected end of definition: node is not closed"));
+        }
+        Ok(())
+    }
+
+    fn validate_popped(&self, id: NodeId) -> Result<(), ParseError> {
+        let n = self.tree.node(id);
+        let kw = n.kind.keyword();
+        match n.kind.family() {
+            Family::Decorator if n.children.is_empty() => {
+                return Err(self.err_node(
+                    id,
+                    format!("a {kw} node must have a single child node defined"),
+                ))
+            }
+            Family::Composite if n.children.is_empty() => {
+                return Err(self.err_node(
+                    id,
+                    format!("a {kw} node must have at least a single child node defined"),
+                ))
+            }
+            _ => {}
+        }
+        if let NodeKind::Lotto { weights: Some(w) } = &n.kind {
+            if w.len() != n.children.len() {
+                return Err(self.err_node(
+                    id,
+                    format!(
+                        "expected a number of weight arguments matching the number of child nodes for lotto node ({} weights, {} children)",
+                        w.len(),
+                        n.children.len()
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Reads `[a, b, ...]` or `(a, b, ...)` if one opens here; returns the arguments with token indices.
+    fn args(&mut self) -> Result<Vec<(RawArg, usize)>, ParseError> {
+        let close = match self.toks.get(self.pos) {
+            Some(t) if t.is('[') => ']',
+            Some(t) if t.is('(') => ')',
+            _ => return Ok(Vec::new()),
+        };
+        self.pos += 1;
+        let first = self.pos;
+        while self.pos < self.toks.len() && !self.toks[self.pos].is(close) {
+            self.pos += 1;
+        }
+        let mut out = Vec::new();
+        for i in first..self.pos {
+            let t = &self.toks[i];
+            if (i - first) % 2 == 0 {
+                out.push((raw_arg(t), i));
+            } else if !t.is(',') {
+                return Err(self.err_at(
+                    i,
+                    format!(
+                        "invalid argument list, expected ',' or '{close}' but got '{}'",
+                        t.text()
+                    ),
+                ));
+            }
+        }
+        if self.pos >= self.toks.len() {
+            return Err(self.err_at(
+                self.pos,
+                format!("unexpected end of definition: argument list has no closing '{close}'"),
+            ));
+        }
+        self.pos += 1;
+        Ok(out)
+    }
+
+    fn expect_open(&mut self) -> Result<(), ParseError> {
+        match self.toks.get(self.pos) {
+            Some(t) if t.is('{') => {
+                self.pos += 1;
+                Ok(())
+            }
+            Some(t) => Err(self.err_at(
+                self.pos,
+                format!(
+                    "unexpected token found. Expected '{{' but got '{}'",
+                    t.text()
+                ),
+            )),
+            None => Err(self.err_at(self.pos, "unexpected end of definition: expected '{'")),
+        }
+    }
+
+    fn attributes(&mut self) -> Result<Attributes, ParseError> {
+        let mut attrs = Attributes::default();
+        loop {
+            let name = match self.toks.get(self.pos).map(|t| &t.kind) {
+                Some(TokKind::Word(w)) => w.to_ascii_lowercase(),
+                _ => break,
+            };
+            if !matches!(name.as_str(), "while" | "until" | "entry" | "exit" | "step") {
+                break;
+            }
+            let at = self.pos;
+            let taken = match name.as_str() {
+                "while" => attrs.while_.is_some(),
+                "until" => attrs.until.is_some(),
+                "entry" => attrs.entry.is_some(),
+                "exit" => attrs.exit.is_some(),
+                _ => attrs.step.is_some(),
+            };
+            if taken {
+                return Err(self.err_at(
+                    at,
+                    format!(
+                        "duplicate attribute '{}' found for node",
+                        name.to_uppercase()
+                    ),
+                ));
+            }
+            self.pos += 1;
+            let args = self.args()?;
+            let mut it = args.into_iter();
+            let call_name = match it.next() {
+                Some((RawArg::Ident(n), _)) => n,
+                Some((_, i)) => {
+                    return Err(self.err_at(
+                        i,
+                        "expected agent function or registered function name identifier argument for attribute",
+                    ))
+                }
+                None => {
+                    return Err(self.err_at(
+                        at,
+                        format!("expected agent function or registered function name identifier argument for attribute '{name}'"),
+                    ))
+                }
+            };
+            let mut call_args = Vec::new();
+            for (a, i) in it {
+                call_args.push(self.value_arg(a, i, "attribute")?);
+            }
+            let call = Call::new(call_name, call_args);
+            match name.as_str() {
+                "while" | "until" => {
+                    let mut succeed_on_abort = false;
+                    if self.toks.get(self.pos).is_some_and(|t| t.is_word("then")) {
+                        self.pos += 1;
+                        match self.toks.get(self.pos) {
+                            Some(t) if t.is_word("succeed") => succeed_on_abort = true,
+                            Some(t) if t.is_word("fail") => {}
+                            Some(t) => {
+                                return Err(self.err_at(
+                                    self.pos,
+                                    format!(
+                                        "unexpected token found. Expected 'succeed' or 'fail' but got '{}'",
+                                        t.text()
+                                    ),
+                                ))
+                            }
+                            None => {
+                                return Err(self.err_at(
+                                    self.pos,
+                                    "unexpected end of definition: expected 'succeed' or 'fail'",
+                                ))
+                            }
+                        }
+                        self.pos += 1;
+                    }
+                    let g = Guard {
+                        call,
+                        succeed_on_abort,
+                    };
+                    if name == "while" {
+                        attrs.while_ = Some(g);
+                    } else {
+                        attrs.until = Some(g);
+                    }
+                }
+                "entry" => attrs.entry = Some(call),
+                "exit" => attrs.exit = Some(call),
+                _ => attrs.step = Some(call),
+            }
+        }
+        Ok(attrs)
+    }
+
+    fn value_arg(&self, a: RawArg, i: usize, what: &str) -> Result<Arg, ParseError> {
+        match a {
+            RawArg::Value(v) => Ok(v),
+            RawArg::NonInteger(n) => Ok(Arg::Number(n)),
+            RawArg::Ident(s) => Err(self.err_at(
+                i,
+                format!("invalid {what} argument value '{s}', must be string, number, boolean, agent property reference or null"),
+            )),
+        }
+    }
+
+    fn root_node(&mut self) -> Result<Node, ParseError> {
+        let args = self.args()?;
+        let name = match args.as_slice() {
+            [] => None,
+            [(RawArg::Ident(n), _)] => Some(n.clone()),
+            [(_, i), ..] => return Err(self.err_at(*i, "expected single root name argument")),
+        };
+        let mut node = Node::new(NodeKind::Root { name });
+        node.attrs = self.attributes()?;
+        self.expect_open()?;
+        Ok(node)
+    }
+
+    fn block_node(&mut self, kind: NodeKind) -> Result<Node, ParseError> {
+        let mut node = Node::new(kind);
+        node.attrs = self.attributes()?;
+        self.expect_open()?;
+        Ok(node)
+    }
+
+    /// Integer arguments of repeat, retry and wait: `[n]` or `[min, max]`.
+    fn count(&mut self, what: &str, plural: &str) -> Result<Count, ParseError> {
+        let at = self.pos;
+        let args = self.args()?;
+        let mut nums = Vec::new();
+        for (a, i) in &args {
+            match a {
+                RawArg::Value(Arg::Number(n)) if n.abs() <= MAX_COUNT => nums.push(*n),
+                RawArg::Value(Arg::Number(_)) => {
+                    return Err(self.err_at(
+                        *i,
+                        format!("{what} {plural} larger than 2^53 are not supported"),
+                    ))
+                }
+                _ => return Err(self.err_at(*i, format!("{what} {plural} must be integer values"))),
+            }
+        }
+        let neg = |n: f64| n < 0.0;
+        match nums.as_slice() {
+            [] => Ok(Count::Unbounded),
+            [n] => {
+                if neg(*n) {
+                    return Err(self.err_at(
+                        at,
+                        format!(
+                            "a {what} must have a positive {} if defined",
+                            singular(plural)
+                        ),
+                    ));
+                }
+                Ok(Count::Exactly(*n as u64))
+            }
+            [a, b] => {
+                if neg(*a) || neg(*b) {
+                    return Err(self.err_at(
+                        at,
+                        format!(
+                            "a {what} must have a positive minimum and maximum {} if defined",
+                            singular(plural)
+                        ),
+                    ));
+                }
+                if a > b {
+                    return Err(self.err_at(
+                        at,
+                        format!(
+                            "a {what} must not have a minimum {} that exceeds the maximum",
+                            singular(plural)
+                        ),
+                    ));
+                }
+                Ok(Count::Range(*a as u64, *b as u64))
+            }
+            _ => Err(self.err_at(
+                at,
+                format!(
+                    "invalid number of {what} {} arguments defined",
+                    plural.trim_end_matches('s').replace("counts", "count")
+                ),
+            )),
+        }
+    }
+
+    fn counted_node(&mut self, keyword: &str) -> Result<Node, ParseError> {
+        let kind = if keyword == "repeat" {
+            NodeKind::Repeat {
+                iterations: self.count("repeat node", "iteration counts")?,
+            }
+        } else {
+            NodeKind::Retry {
+                attempts: self.count("retry node", "attempt counts")?,
+            }
+        };
+        self.block_node(kind)
+    }
+
+    fn lotto_node(&mut self) -> Result<Node, ParseError> {
+        let args = self.args()?;
+        let mut weights = Vec::new();
+        for (a, i) in &args {
+            match a {
+                RawArg::Value(Arg::Number(n)) if *n >= 0.0 && *n <= MAX_COUNT => {
+                    weights.push(*n as u64)
+                }
+                _ => {
+                    return Err(self.err_at(
+                        *i,
+                        "lotto node weight arguments must be positive integer values",
+                    ))
+                }
+            }
+        }
+        let weights = if weights.is_empty() {
+            None
+        } else {
+            Some(weights)
+        };
+        self.block_node(NodeKind::Lotto { weights })
+    }
+
+    fn call_node(&mut self, keyword: &str) -> Result<Node, ParseError> {
+        let at = self.pos;
+        let args = self.args()?;
+        let mut it = args.into_iter();
+        let name = match it.next() {
+            Some((RawArg::Ident(n), _)) => n,
+            Some((_, i)) => {
+                return Err(self.err_at(i, format!("expected {keyword} name identifier argument")))
+            }
+            None => {
+                return Err(self.err_at(at, format!("expected {keyword} name identifier argument")))
+            }
+        };
+        let mut call_args = Vec::new();
+        for (a, i) in it {
+            call_args.push(self.value_arg(a, i, &format!("{keyword} node"))?);
+        }
+        let call = Call::new(name, call_args);
+        let kind = if keyword == "action" {
+            NodeKind::Action(call)
+        } else {
+            NodeKind::Condition(call)
+        };
+        let mut node = Node::new(kind);
+        node.attrs = self.attributes()?;
+        Ok(node)
+    }
+
+    fn wait_node(&mut self) -> Result<Node, ParseError> {
+        let duration = self.count("wait node", "durations")?;
+        let mut node = Node::new(NodeKind::Wait { duration });
+        node.attrs = self.attributes()?;
+        Ok(node)
+    }
+
+    fn branch_node(&mut self) -> Result<Node, ParseError> {
+        let at = self.pos;
+        let args = self.args()?;
+        match args.as_slice() {
+            [(RawArg::Ident(r), _)] => Ok(Node::new(NodeKind::Branch {
+                reference: r.clone(),
+            })),
+            [(_, i), ..] => Err(self.err_at(*i, "expected single branch name argument")),
+            [] => Err(self.err_at(at, "expected single branch name argument")),
+        }
+    }
+
+    /// One unnamed main root, unique names, and branch references from the main root that resolve
+    /// without cycles (Mistreevous checks only what the main root reaches).
+    fn check_roots(&self) -> Result<(), ParseError> {
+        let roots = self.tree.roots();
+        let mains: Vec<NodeId> = roots
+            .iter()
+            .copied()
+            .filter(|&r| matches!(self.tree.node(r).kind, NodeKind::Root { name: None }))
+            .collect();
+        if mains.len() != 1 {
+            let at = mains.get(1).copied();
+            let msg = "expected single unnamed root node at base of definition to act as main root";
+            return Err(match at {
+                Some(id) => self.err_node(id, format!("{msg} (found {})", mains.len())),
+                None => ParseError::new(1, 1, format!("{msg} (found none)")),
+            });
+        }
+        let mut seen: Vec<&str> = Vec::new();
+        for &r in roots {
+            if let NodeKind::Root { name: Some(n) } = &self.tree.node(r).kind {
+                if seen.contains(&n.as_str()) {
+                    return Err(self.err_node(
+                        r,
+                        format!("multiple root nodes found with duplicate name '{n}'"),
+                    ));
+                }
+                seen.push(n);
+            }
+        }
+        self.follow_refs(mains[0], &mut Vec::new())
+    }
+
+    fn follow_refs(&self, root: NodeId, path: &mut Vec<NodeId>) -> Result<(), ParseError> {
+        path.push(root);
+        for id in self.tree.preorder(root) {
+            let NodeKind::Branch { reference } = &self.tree.node(id).kind else {
+                continue;
+            };
+            let Some(target) = self.tree.named_root(reference) else {
+                let msg = match &self.tree.node(root).kind {
+                    NodeKind::Root { name: Some(n) } => format!(
+                        "subtree '{n}' has branch node that references root node '{reference}' which has not been defined"
+                    ),
+                    _ => format!(
+                        "primary tree has branch node that references root node '{reference}' which has not been defined"
+                    ),
+                };
+                return Err(self.err_node(id, msg));
+            };
+            if path.contains(&target) {
+                let mut names: Vec<String> = path
+                    .iter()
+                    .filter_map(|&r| root_name(&self.tree, r))
+                    .collect();
+                names.push(reference.clone());
+                return Err(self.err_node(
+                    id,
+                    format!(
+                        "circular dependency found in branch node references: {}",
+                        names.join(" => ")
+                    ),
+                ));
+            }
+            self.follow_refs(target, path)?;
+        }
+        path.pop();
+        Ok(())
+    }
+}
+
+fn root_name(tree: &Tree, id: NodeId) -> Option<String> {
+    match &tree.node(id).kind {
+        NodeKind::Root { name } => name.clone(),
+        _ => None,
+    }
+}
+
+fn singular(plural: &str) -> &str {
+    match plural {
+        "iteration counts" => "number of iterations",
+        "attempt counts" => "number of attempts",
+        _ => "duration",
+    }
+}
+
+fn tok_text(t: &Token<'_>) -> String {
+    t.text()
+}
+
+/// Mistreevous's `getArgumentDefinition`: what a token inside an argument list means.
+fn raw_arg(t: &Token<'_>) -> RawArg {
+    match &t.kind {
+        TokKind::Str(s) => RawArg::Value(Arg::Str(s.to_string())),
+        TokKind::Punct(c) => RawArg::Ident(c.to_string()),
+        TokKind::Word(w) => {
+            let w: &str = w;
+            match w {
+                "null" => return RawArg::Value(Arg::Null),
+                "true" => return RawArg::Value(Arg::Bool(true)),
+                "false" => return RawArg::Value(Arg::Bool(false)),
+                _ => {}
+            }
+            if let Some(n) = js_number(w) {
+                return if n.is_integer {
+                    RawArg::Value(Arg::Number(n.value))
+                } else {
+                    RawArg::NonInteger(n.value)
+                };
+            }
+            let b = w.as_bytes();
+            if b.len() > 1 && b[0] == b'$' && (b[1] == b'_' || b[1].is_ascii_alphabetic()) {
+                return RawArg::Value(Arg::PropRef(w[1..].to_string()));
+            }
+            RawArg::Ident(w.to_string())
+        }
+    }
+}
