@@ -8,6 +8,7 @@
 pub mod actions;
 pub mod exec;
 pub mod format;
+pub mod robot;
 pub mod scene;
 pub mod tree;
 pub mod verify;

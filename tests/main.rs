@@ -8,5 +8,6 @@ mod edit;
 mod exec;
 mod json_format;
 mod mdsl;
+mod robot;
 mod scene;
 mod verify;

@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# Sets up what the test suite needs beyond cargo (the reference implementations it compares against) and
+# runs the whole suite. Safe to run again: installs are skipped when present.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+# Mistreevous (npm), the reference for MDSL parsing and execution semantics.
+if ! command -v node >/dev/null 2>&1; then
+  echo "tests/run.sh: node is required (apt-get install -y nodejs npm)" >&2
+  exit 1
+fi
+if [ ! -d tests/conformance/node_modules/mistreevous ]; then
+  (cd tests/conformance && npm install --no-audit --no-fund --loglevel=error)
+fi
+
+# BehaviorTree.CPP 4 (PyPI behaviortreepy), the reference for exported XML.
+PYTHON=${PYTHON:-python3}
+if ! "$PYTHON" -c 'import behaviortreepy' >/dev/null 2>&1; then
+  "$PYTHON" -m pip install --quiet --disable-pip-version-check behaviortreepy==0.1.4 \
+    || "$PYTHON" -m pip install --quiet --disable-pip-version-check --break-system-packages behaviortreepy==0.1.4
+fi
+
+cargo test --all-targets "$@"
