@@ -1,6 +1,97 @@
-//! Command-line interface (being written).
+//! The `bt-builder` command line: subcommands for checking, converting and (later) running trees.
+//!
+//! Exit codes are part of the interface: 0 success, 1 the input was read but has findings or cannot be
+//! converted, 2 the input could not be read at all.
+
+mod check;
+mod convert;
+mod load;
+
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+
+/// Exit code for success.
+pub const EXIT_OK: i32 = 0;
+/// Exit code when the input was read but has findings (or cannot be expressed in the target format).
+pub const EXIT_FINDINGS: i32 = 1;
+/// Exit code when an input could not be read or parsed.
+pub const EXIT_UNREADABLE: i32 = 2;
+
+/// Build robot behavior trees with a VLM, check them against a scene, and run them on a simulated robot.
+#[derive(Debug, Parser)]
+#[command(name = "bt-builder", version, about, long_about = None)]
+pub struct Cli {
+    /// What to do; without a subcommand the desktop app opens on the cafe demo.
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Parse a tree, validate the scene, and verify the tree against the scene's actions and objects.
+    ///
+    /// Exit status: 0 when clean, 1 with findings, 2 when an input cannot be read.
+    Check {
+        /// The tree file (MDSL, Mistreevous JSON or BehaviorTree.CPP XML; told apart by extension or content).
+        tree: PathBuf,
+        /// The scene folder holding environment.json and actions.json5.
+        #[arg(long)]
+        scene: PathBuf,
+        /// Print findings as JSON lines instead of text.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Convert a tree between MDSL, Mistreevous JSON and BehaviorTree.CPP v4 XML.
+    ///
+    /// Exit status: 0 when written, 1 when the tree has no equivalent in the target format, 2 when the
+    /// input cannot be read.
+    Convert {
+        /// The input tree; its format comes from the extension, else from the content.
+        input: PathBuf,
+        /// The output format.
+        #[arg(long, value_parser = ["mdsl", "json", "btcpp"])]
+        to: String,
+        /// Where to write; standard output when absent. Written atomically.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// Action definitions (JSON5) that name BT.CPP ports; otherwise ports are arg0, arg1, ...
+        #[arg(long)]
+        actions: Option<PathBuf>,
+    },
+}
 
 /// Runs the command line and returns the process exit code.
 pub fn main() -> i32 {
-    0
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let code = if e.use_stderr() {
+                EXIT_UNREADABLE
+            } else {
+                EXIT_OK
+            };
+            let _ = e.print();
+            return code;
+        }
+    };
+    match cli.command {
+        None => {
+            println!(
+                "bt-builder: the desktop app (chat, tree editor, scene editor and 3D viewport on the cafe demo)\n\
+                 is not built yet; it arrives with a later release. Until then use the subcommands:\n\
+                 \n  bt-builder check scenes/cafe/trees/clear_cups.mdsl --scene scenes/cafe\n  \
+                 bt-builder convert scenes/cafe/trees/clear_cups.mdsl --to btcpp\n\
+                 \nSee `bt-builder --help`."
+            );
+            EXIT_OK
+        }
+        Some(Command::Check { tree, scene, json }) => check::run(&tree, &scene, json),
+        Some(Command::Convert {
+            input,
+            to,
+            output,
+            actions,
+        }) => convert::run(&input, &to, output.as_deref(), actions.as_deref()),
+    }
 }
