@@ -1,18 +1,78 @@
-//! `bt-builder check`: parse, validate the scene, verify the tree.
+//! `bt-builder check`: parse the tree, validate the scene, verify the tree against the scene.
 
-use super::{load, EXIT_UNREADABLE};
+use super::{load, EXIT_FINDINGS, EXIT_OK, EXIT_UNREADABLE};
+use crate::scene::{validate, Scene, Severity};
+use crate::verify::verify;
+use serde_json::json;
 use std::path::Path;
 
 /// Checks `tree` against the scene in `scene_dir`; see [`super::Command::Check`] for exit codes.
-pub fn run(tree: &Path, scene_dir: &Path, _json: bool) -> i32 {
-    let _loaded = match load::tree_file(tree) {
+pub fn run(tree: &Path, scene_dir: &Path, as_json: bool) -> i32 {
+    let scene = match Scene::load_dir(scene_dir) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("{e}");
+            return EXIT_UNREADABLE;
+        }
+    };
+    let loaded = match load::tree_file(tree) {
         Ok(l) => l,
         Err(e) => {
             eprintln!("{e}");
             return EXIT_UNREADABLE;
         }
     };
-    let _ = scene_dir;
-    eprintln!("check: the verifier is not wired in yet");
-    EXIT_UNREADABLE
+    let env_file = scene_dir.join("environment.json");
+    let scene_findings = validate(&scene.environment);
+    let tree_findings = verify(&loaded.tree, &scene.actions, &scene.environment);
+    let mut errors = 0;
+    let mut warnings = 0;
+    for f in &scene_findings {
+        match f.severity {
+            Severity::Error => errors += 1,
+            Severity::Warning => warnings += 1,
+        }
+        if as_json {
+            println!(
+                "{}",
+                json!({"file": env_file.display().to_string(), "severity": f.severity.to_string(),
+                       "path": f.path, "message": f.message})
+            );
+        } else {
+            println!("{}: {f}", env_file.display());
+        }
+    }
+    for f in &tree_findings {
+        match f.severity {
+            Severity::Error => errors += 1,
+            Severity::Warning => warnings += 1,
+        }
+        if as_json {
+            println!(
+                "{}",
+                json!({"file": tree.display().to_string(), "severity": f.severity.to_string(),
+                       "line": f.line, "col": f.col, "message": f.message, "path": f.path})
+            );
+        } else {
+            println!("{}:{f}", tree.display());
+        }
+    }
+    if !as_json {
+        let nodes = loaded.tree.len();
+        if errors + warnings == 0 {
+            println!(
+                "{}: ok ({nodes} nodes, {} format), verified against scene '{}'",
+                tree.display(),
+                loaded.format.extension(),
+                scene.name
+            );
+        } else {
+            println!("{errors} error(s), {warnings} warning(s)");
+        }
+    }
+    if errors + warnings == 0 {
+        EXIT_OK
+    } else {
+        EXIT_FINDINGS
+    }
 }

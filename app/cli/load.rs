@@ -4,12 +4,10 @@ use crate::format::{btcpp, json, mdsl, Format, ParseError};
 use crate::tree::Tree;
 use std::path::Path;
 
-/// A tree read from a file, with its text and the format it was read as.
+/// A tree read from a file, with the format it was read as.
 pub struct Loaded {
     /// The parsed tree.
     pub tree: Tree,
-    /// The file's text (for showing findings in context).
-    pub text: String,
     /// The format it was read as.
     pub format: Format,
 }
@@ -30,5 +28,5 @@ pub fn tree_file(path: &Path) -> Result<Loaded, String> {
     let name = path.file_name().and_then(|n| n.to_str());
     let format = Format::detect(name, &text);
     let tree = parse_as(format, &text).map_err(|e| format!("{}:{e}", path.display()))?;
-    Ok(Loaded { tree, text, format })
+    Ok(Loaded { tree, format })
 }
