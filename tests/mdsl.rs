@@ -1,6 +1,6 @@
 //! MDSL parser and printer: positions, errors, canonical layout and generated round trips.
 
-use bt_builder::format::mdsl::{parse, print};
+use bt_builder::format::mdsl::{encode_string, parse, print, unprintable};
 use bt_builder::tree::{Arg, Attributes, Call, Count, Guard, Node, NodeId, NodeKind, Tree};
 use proptest::prelude::*;
 
@@ -158,6 +158,61 @@ fn comments_case_and_punctuation_spacing_follow_mistreevous() {
     assert!(parse("root { action (a) while[f] }").is_ok());
 }
 
+fn first_arg(text: &str) -> Arg {
+    let t = parse(text).unwrap_or_else(|e| panic!("{e}: {text}"));
+    let NodeKind::Action(call) = &t.node(t.children(t.main_root().unwrap())[0]).kind else {
+        panic!("expected an action");
+    };
+    call.args[0].clone()
+}
+
+#[test]
+fn strings_and_comments_read_as_mistreevous_reads_them() {
+    // Comments are stripped before strings are found, even inside a string.
+    assert_eq!(
+        first_arg("root { action [A, \"x/* y */z\"] }"),
+        Arg::Str("xz".into())
+    );
+    let t = parse("root { sequence { action [A, \"/*\"] action [B, \"*/\"] } }").unwrap();
+    let seq = t.children(t.main_root().unwrap())[0];
+    assert_eq!(
+        t.children(seq).len(),
+        1,
+        "the comment swallowed the second action"
+    );
+    // A comment holding a carriage return is not a comment (Mistreevous's regex `.` stops at \r).
+    assert!(parse("root { /* a\r\n b */ action [A] }").is_err());
+    assert!(parse("root { /* a\n b */ action [A] }").is_ok());
+    // Only the first escaped quote is unescaped; other backslashes stay as written.
+    assert_eq!(
+        first_arg(r#"root { action [A, "\"quoted\""] }"#),
+        Arg::Str("\"quoted\\\"".into())
+    );
+    assert_eq!(
+        first_arg(r#"root { action [A, "a\\b"] }"#),
+        Arg::Str("a\\\\b".into())
+    );
+    // The printer writes what it can so that it reads back, and says what it cannot.
+    for s in ["plain", "one \" quote", "back\\slash", "*/ alone"] {
+        let lit = encode_string(s).unwrap_or_else(|| panic!("{s:?} is expressible"));
+        assert_eq!(
+            first_arg(&format!("root {{ action [A, {lit}] }}")),
+            Arg::Str(s.into())
+        );
+    }
+    for s in ["two \" quotes \"", "ends in \\", "a /* b"] {
+        assert_eq!(encode_string(s), None, "{s:?}");
+    }
+    let mut t = parse("root { action [A, \"x\"] }").unwrap();
+    let leaf = t.children(t.main_root().unwrap())[0];
+    if let NodeKind::Action(c) = &mut t.get_mut(leaf).unwrap().kind {
+        c.args[0] = Arg::Str("say \"hi\" twice \"".into());
+    }
+    let (node, why) = unprintable(&t).expect("not expressible");
+    assert_eq!(node, leaf);
+    assert!(why.contains("cannot be written in MDSL"), "{why}");
+}
+
 #[test]
 fn numbers_read_as_javascript_reads_them() {
     let t = parse("root { action [a, 0x10, 1e2, -0, .5, Infinity] }").unwrap();
@@ -263,7 +318,9 @@ fn arg() -> impl Strategy<Value = Arg> {
         any::<bool>().prop_map(Arg::Bool),
         (-1000i64..1000).prop_map(|n| Arg::Number(n as f64)),
         (-1000i64..1000).prop_map(|n| Arg::Number(n as f64 + 0.25)),
-        "[ -~]{0,12}".prop_map(Arg::Str),
+        "[ -~]{0,12}"
+            .prop_filter("MDSL can express it", |s| encode_string(s).is_some())
+            .prop_map(Arg::Str),
         "[a-z_][a-z0-9_]{0,5}".prop_map(Arg::PropRef),
     ]
 }

@@ -36,7 +36,13 @@ pub fn run(input: &Path, to: &str, output: Option<&Path>, actions: Option<&Path>
         None => None,
     };
     let text = match target {
-        Format::Mdsl => mdsl::print(&loaded.tree),
+        Format::Mdsl => {
+            if let Some((_, why)) = mdsl::unprintable(&loaded.tree) {
+                eprintln!("{}: cannot convert to MDSL: {why}", input.display());
+                return EXIT_FINDINGS;
+            }
+            mdsl::print(&loaded.tree)
+        }
         Format::Json => json::export_string(&loaded.tree),
         Format::BtCpp => {
             let ports = |leaf: &str| -> Option<Vec<String>> {

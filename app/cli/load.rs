@@ -25,6 +25,13 @@ pub fn parse_as(format: Format, text: &str) -> Result<Tree, ParseError> {
 pub fn tree_file(path: &Path) -> Result<Loaded, String> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+    // Windows line endings: Mistreevous would not strip a comment that spans "\r\n", so files are read
+    // with plain "\n" line ends (line and column numbers are unchanged).
+    let text = if text.contains("\r\n") {
+        text.replace("\r\n", "\n")
+    } else {
+        text
+    };
     let name = path.file_name().and_then(|n| n.to_str());
     let format = Format::detect(name, &text);
     let tree = parse_as(format, &text).map_err(|e| format!("{}:{e}", path.display()))?;

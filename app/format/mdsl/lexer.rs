@@ -1,10 +1,11 @@
 //! Splits MDSL text into tokens with byte offsets, the way Mistreevous 4.3 tokenises.
 //!
-//! Mistreevous strips `/* */` comments, replaces string literals by placeholders, puts spaces around
-//! `( ) { } [ ] ,` and splits on white space; every other character belongs to a word. This lexer does the
-//! same in one pass and keeps each token's position. Two deliberate differences: a comment marker inside a
-//! string is part of the string (Mistreevous would strip it), and `\\` in a string is one backslash, so any
-//! string the printer writes reads back unchanged.
+//! Mistreevous first strips `/* */` comments (before it looks for strings, so a comment marker inside a
+//! string starts a comment too, and a comment that holds a carriage return is not a comment), then replaces
+//! string literals by placeholders, puts spaces around `( ) { } [ ] ,` and splits on white space; every
+//! other character belongs to a word. In a string only the first `\"` becomes `"`; other backslashes stay
+//! as written. This lexer does exactly that, keeping each token's byte position: comments are blanked out
+//! in place first, so line and column numbers stay those of the original text.
 
 use crate::format::{line_col, ParseError};
 use std::borrow::Cow;
@@ -61,23 +62,25 @@ fn is_punct(c: char) -> bool {
 }
 
 /// Tokenises `text`; fails only on an unterminated comment or string.
-pub fn tokenise(text: &str) -> Result<Vec<Token<'_>>, ParseError> {
+pub fn tokenise(original: &str) -> Result<Vec<Token<'_>>, ParseError> {
+    let (blanked, removed) = blank_comments(original);
+    let text: &str = match &blanked {
+        Cow::Borrowed(t) => t,
+        Cow::Owned(t) => t.as_str(),
+    };
+    // Tokens borrow from the original text: blanking only turns comment characters into spaces, so every
+    // token's bytes are the same in both.
     let bytes = text.as_bytes();
     let mut out = Vec::with_capacity(text.len() / 4);
     let mut i = 0;
     let err = |at: usize, msg: &str| {
-        let (l, c) = line_col(text, at);
+        let (l, c) = line_col(original, at);
         ParseError::new(l, c, msg)
     };
     while i < text.len() {
         let c = text[i..].chars().next().expect("in bounds");
         if is_space(c) {
             i += c.len_utf8();
-        } else if bytes[i] == b'/' && bytes.get(i + 1) == Some(&b'*') {
-            match text[i + 2..].find("*/") {
-                Some(k) => i = i + 2 + k + 2,
-                None => return Err(err(i, "unterminated comment: '/*' has no closing '*/'")),
-            }
         } else if c == '"' {
             let start = i;
             let mut j = i + 1;
@@ -99,11 +102,32 @@ pub fn tokenise(text: &str) -> Result<Vec<Token<'_>>, ParseError> {
             if !closed {
                 return Err(err(start, "unterminated string: '\"' has no closing quote"));
             }
-            let raw = &text[start + 1..j];
-            let value = if escaped {
-                Cow::Owned(unescape(raw))
-            } else {
+            let raw = &original[start + 1..j];
+            let cut: Vec<&(usize, usize)> = removed
+                .iter()
+                .filter(|(a, b)| *a < j && *b > start + 1)
+                .collect();
+            let raw: Cow<'_, str> = if cut.is_empty() {
                 Cow::Borrowed(raw)
+            } else {
+                // A comment inside a string is removed from its value, as Mistreevous strips comments first.
+                let mut kept = String::new();
+                let mut at = start + 1;
+                for (a, b) in cut {
+                    if *a > at {
+                        kept.push_str(&original[at..*a]);
+                    }
+                    at = at.max(*b);
+                }
+                if at < j {
+                    kept.push_str(&original[at..j]);
+                }
+                Cow::Owned(kept)
+            };
+            let value = if escaped {
+                Cow::Owned(raw.replacen("\\\"", "\"", 1))
+            } else {
+                raw
             };
             out.push(Token {
                 kind: TokKind::Str(value),
@@ -123,17 +147,13 @@ pub fn tokenise(text: &str) -> Result<Vec<Token<'_>>, ParseError> {
             let mut j = i;
             while j < text.len() {
                 let d = text[j..].chars().next().expect("in bounds");
-                if is_space(d)
-                    || is_punct(d)
-                    || d == '"'
-                    || (d == '/' && bytes.get(j + 1) == Some(&b'*'))
-                {
+                if is_space(d) || is_punct(d) || d == '"' {
                     break;
                 }
                 j += d.len_utf8();
             }
             out.push(Token {
-                kind: TokKind::Word(&text[start..j]),
+                kind: TokKind::Word(&original[start..j]),
                 start,
                 end: j,
             });
@@ -143,25 +163,64 @@ pub fn tokenise(text: &str) -> Result<Vec<Token<'_>>, ParseError> {
     Ok(out)
 }
 
-/// Resolves `\\"` to `"` and `\\\\` to `\\`; any other backslash stays as written.
-fn unescape(raw: &str) -> String {
-    let mut out = String::with_capacity(raw.len());
-    let mut chars = raw.chars();
-    while let Some(c) = chars.next() {
-        if c == '\\' {
-            match chars.next() {
-                Some(e @ ('"' | '\\')) => out.push(e),
-                Some(e) => {
-                    out.push('\\');
-                    out.push(e);
+/// Blanks out comments the way Mistreevous's `/\/\*(.|\n)*?\*\//g` removes them, keeping every other
+/// byte (and newlines inside comments) in place so positions do not move.
+/// Also returns the byte ranges that were comments.
+fn blank_comments(text: &str) -> (Cow<'_, str>, Vec<(usize, usize)>) {
+    if !text.contains("/*") {
+        return (Cow::Borrowed(text), Vec::new());
+    }
+    let mut removed = Vec::new();
+    let mut out = String::with_capacity(text.len());
+    let mut i = 0;
+    while i < text.len() {
+        if text[i..].starts_with("/*") {
+            // The shortest comment from here whose body holds no \r, \u{2028} or \u{2029} (what `.` and
+            // `\n` together do not match).
+            let body = &text[i + 2..];
+            let stop = body
+                .find(['\r', '\u{2028}', '\u{2029}'])
+                .unwrap_or(body.len());
+            if let Some(k) = body[..stop].find("*/") {
+                for ch in text[i..i + 2 + k + 2].chars() {
+                    if ch == '\n' {
+                        out.push('\n');
+                    } else {
+                        out.extend(std::iter::repeat_n(' ', ch.len_utf8()));
+                    }
                 }
-                None => out.push('\\'),
+                removed.push((i, i + 2 + k + 2));
+                i += 2 + k + 2;
+                continue;
             }
-        } else {
-            out.push(c);
+        }
+        let ch = text[i..].chars().next().expect("in bounds");
+        out.push(ch);
+        i += ch.len_utf8();
+    }
+    (Cow::Owned(out), removed)
+}
+
+/// How the printer writes a string value so that Mistreevous reads it back unchanged, or `None` when no
+/// MDSL text can (a string with two or more `"`, one that ends in a backslash, one holding `/*`, ...).
+pub fn encode_string(value: &str) -> Option<String> {
+    if value.matches('"').count() > 1 || value.contains("/*") {
+        return None;
+    }
+    let raw = value.replacen('"', "\\\"", 1);
+    // The raw text must lex as one string literal: backslashes pair with the next character, no bare quote.
+    let b = raw.as_bytes();
+    let mut i = 0;
+    while i < b.len() {
+        match b[i] {
+            b'\\' if i + 1 >= b.len() => return None,
+            b'\\' => i += 2,
+            b'"' => return None,
+            _ => i += 1,
         }
     }
-    out
+    let literal = format!("\"{raw}\"");
+    (raw.replacen("\\\"", "\"", 1) == value).then_some(literal)
 }
 
 /// A number as JavaScript's `Number(token)` / `parseFloat(token)` see it.

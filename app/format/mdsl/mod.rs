@@ -5,6 +5,6 @@ mod lexer;
 mod parser;
 mod printer;
 
-pub use lexer::{js_number, JsNumber};
+pub use lexer::{encode_string, js_number, JsNumber};
 pub use parser::parse;
-pub use printer::{node_head, print, print_subtree};
+pub use printer::{node_head, print, print_subtree, unprintable};

@@ -2,6 +2,7 @@
 //! order while, until, entry, step, exit, and a blank line between roots. Canonical text is a fixed point of
 //! parse-then-print.
 
+use super::lexer::encode_string;
 use crate::tree::{Arg, Attributes, Call, Count, Family, NodeId, NodeKind, Tree};
 use std::fmt::Write;
 
@@ -127,5 +128,50 @@ fn call(c: &Call, open: char, close: char, out: &mut String) {
 }
 
 fn arg(a: &Arg, out: &mut String) {
-    let _ = write!(out, "{a}");
+    match a {
+        Arg::Str(s) => match encode_string(s) {
+            Some(lit) => out.push_str(&lit),
+            // Not expressible in MDSL; [`unprintable`] tells callers before they rely on the text.
+            None => {
+                let _ = write!(out, "{a}");
+            }
+        },
+        _ => {
+            let _ = write!(out, "{a}");
+        }
+    }
+}
+
+/// The first node whose arguments MDSL cannot express so that Mistreevous reads them back unchanged (a
+/// string with two quotes, a trailing backslash or a comment marker), with a message; `None` when the
+/// whole tree prints faithfully.
+pub fn unprintable(tree: &Tree) -> Option<(NodeId, String)> {
+    for id in tree.all_preorder() {
+        let n = tree.node(id);
+        let mut calls: Vec<&Call> = Vec::new();
+        if let Some(c) = n.kind.call() {
+            calls.push(c);
+        }
+        calls.extend(n.attrs.while_.as_ref().map(|g| &g.call));
+        calls.extend(n.attrs.until.as_ref().map(|g| &g.call));
+        calls.extend(n.attrs.entry.iter());
+        calls.extend(n.attrs.exit.iter());
+        calls.extend(n.attrs.step.iter());
+        for c in calls {
+            for a in &c.args {
+                if let Arg::Str(s) = a {
+                    if encode_string(s).is_none() {
+                        return Some((
+                            id,
+                            format!(
+                                "{}: the string {s:?} cannot be written in MDSL (Mistreevous reads only the first \\\" of a string, keeps other backslashes, and strips /* */ even inside strings)",
+                                n.kind.label()
+                            ),
+                        ));
+                    }
+                }
+            }
+        }
+    }
+    None
 }
