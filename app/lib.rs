@@ -8,8 +8,10 @@
 pub mod actions;
 pub mod exec;
 pub mod format;
+pub mod render;
 pub mod robot;
 pub mod scene;
+pub mod sim;
 pub mod tree;
 pub mod verify;
 

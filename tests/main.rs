@@ -8,6 +8,8 @@ mod edit;
 mod exec;
 mod json_format;
 mod mdsl;
+mod render;
 mod robot;
 mod scene;
+mod sim;
 mod verify;

@@ -289,7 +289,7 @@ impl RobotModel {
             };
             let axis = Vector3::from(j.axis.xyz.0);
             let norm = axis.norm();
-            if kind != JointKind::Fixed && !(norm > 1e-9) {
+            if kind != JointKind::Fixed && (norm.is_nan() || norm <= 1e-9) {
                 return Err(RobotError(format!("joint '{}' has a zero axis", j.name)));
             }
             let axis = if norm > 1e-9 {

@@ -232,7 +232,7 @@ impl<'a> Parser<'a> {
         let mut out = Vec::new();
         for i in first..self.pos {
             let t = &self.toks[i];
-            if (i - first) % 2 == 0 {
+            if (i - first).is_multiple_of(2) {
                 out.push((raw_arg(t), i));
             } else if !t.is(',') {
                 return Err(self.err_at(
@@ -273,11 +273,8 @@ impl<'a> Parser<'a> {
 
     fn attributes(&mut self) -> Result<Attributes, ParseError> {
         let mut attrs = Attributes::default();
-        loop {
-            let name = match self.toks.get(self.pos).map(|t| &t.kind) {
-                Some(TokKind::Word(w)) => w.to_ascii_lowercase(),
-                _ => break,
-            };
+        while let Some(TokKind::Word(w)) = self.toks.get(self.pos).map(|t| &t.kind) {
+            let name = w.to_ascii_lowercase();
             if !matches!(name.as_str(), "while" | "until" | "entry" | "exit" | "step") {
                 break;
             }

@@ -1,0 +1,20 @@
+//! The simulated cafe robot: a rapier3d world built from a scene, the robot's URDF and skill mapping,
+//! low-level step controllers, visual-condition evaluators, and runs of trees in it.
+//!
+//! Deterministic: a fixed physics step, a fixed tick, seeded randomness and insertion-ordered bodies give
+//! the same trace and final poses on every run.
+
+mod perception;
+mod run;
+mod skills;
+mod steps;
+mod world;
+
+pub use perception::{GroundTruth, Judgement, Misjudging, Perception, Question, Scripted};
+pub use run::{Deed, Outcome, Setup, SimEvent, SimRun, PHYSICS_PER_TICK, TICK_DT};
+pub use skills::{NamedPose, SkillError, SkillMap, Step, StepKind, StepSpec};
+pub use steps::{ActionRun, Progress, StepEvent, FIND_RANGE, GRASP_TOLERANCE};
+pub use world::{
+    from_pose, scene_pose, to_pose, AssetBody, AssetKind, BodyShape, Held, ObjectBody, RobotState,
+    World, WorldError, PHYSICS_DT,
+};

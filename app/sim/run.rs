@@ -1,0 +1,463 @@
+//! One run of a tree in the simulated world: the executor ticks the tree, actions become low-level steps,
+//! and simulated time advances by a fixed amount between ticks. Same scene, tree and seed: same trace.
+
+use super::perception::{GroundTruth, Judgement, Perception, Question};
+use super::skills::SkillMap;
+use super::steps::{ActionRun, Context, Progress};
+use super::world::{World, WorldError};
+use crate::actions::ActionSet;
+use crate::exec::{Event, Executor, InstanceId, LeafCtx, LeafStatus, Leaves, Options, State};
+use crate::robot::RobotModel;
+use crate::scene::Environment;
+use crate::tree::{Call, Tree};
+use serde_json::json;
+use std::collections::BTreeMap;
+use std::sync::Arc;
+
+/// Simulated seconds between two ticks of the tree.
+pub const TICK_DT: f64 = 0.1;
+/// Physics steps per tick.
+pub const PHYSICS_PER_TICK: usize = 6;
+
+/// Everything a run needs that does not change during it.
+#[derive(Clone)]
+pub struct Setup {
+    /// The environment.
+    pub env: Arc<Environment>,
+    /// The action and condition definitions.
+    pub actions: Arc<ActionSet>,
+    /// The robot mapping.
+    pub skills: Arc<SkillMap>,
+    /// The robot model.
+    pub robot: Arc<RobotModel>,
+}
+
+/// Something the simulator did, for the trace and the UI.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimEvent {
+    /// The tick it happened in.
+    pub tick: u64,
+    /// Simulated seconds.
+    pub time: f64,
+    /// The action instance.
+    pub instance: InstanceId,
+    /// The action's label, e.g. `PickUp(cup, table, table_area)`.
+    pub action: String,
+    /// The low-level step, e.g. `NAVIGATION to=table_area`.
+    pub step: String,
+    /// What happened: `started`, `done`, `failed`, `perceived yes`, ...
+    pub what: String,
+    /// Details: a failure's reason, the object found, the perception's reason.
+    pub detail: String,
+}
+
+/// A record of what an action did to which object, for the experiment's criteria.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Deed {
+    /// The node name (`PourIntoBucket`).
+    pub action: String,
+    /// The instance it acted on (the held or found object), if any.
+    pub object: Option<String>,
+    /// Whether the action succeeded.
+    pub succeeded: bool,
+}
+
+struct SimLeaves {
+    setup: Setup,
+    world: World,
+    perception: Box<dyn Perception>,
+    runs: BTreeMap<InstanceId, ActionRun>,
+    tick: u64,
+    events: Vec<SimEvent>,
+    deeds: Vec<Deed>,
+    /// Answers given to `condition [...]` visual checks: question, yes, reason.
+    conditions: Vec<(String, bool, String)>,
+}
+
+fn label(call: &Call) -> String {
+    let args: Vec<String> = call
+        .args
+        .iter()
+        .map(|a| {
+            a.as_text()
+                .map(str::to_string)
+                .unwrap_or_else(|| a.to_string())
+        })
+        .collect();
+    format!("{}({})", call.name, args.join(", "))
+}
+
+impl SimLeaves {
+    fn flush(&mut self, id: InstanceId) {
+        let tick = self.tick;
+        if let Some(run) = self.runs.get_mut(&id) {
+            for e in run.events.drain(..) {
+                self.events.push(SimEvent {
+                    tick,
+                    time: e.time,
+                    instance: id,
+                    action: run.label.clone(),
+                    step: e.step,
+                    what: e.what,
+                    detail: e.detail,
+                });
+            }
+        }
+    }
+
+    fn poll_run(&mut self, id: InstanceId) -> Option<Progress> {
+        let run = self.runs.get_mut(&id)?;
+        let mut ctx = Context {
+            env: &self.setup.env,
+            skills: &self.setup.skills,
+            perception: self.perception.as_mut(),
+        };
+        let p = run.poll(&mut self.world, &mut ctx);
+        self.flush(id);
+        Some(p)
+    }
+
+    /// Advances every running action and the world by one tick of physics.
+    fn advance(&mut self) {
+        for _ in 0..PHYSICS_PER_TICK {
+            let ids: Vec<InstanceId> = self.runs.keys().copied().collect();
+            for id in &ids {
+                if let Some(run) = self.runs.get_mut(id) {
+                    if run.outcome == Progress::Running {
+                        let mut ctx = Context {
+                            env: &self.setup.env,
+                            skills: &self.setup.skills,
+                            perception: self.perception.as_mut(),
+                        };
+                        run.advance(&mut self.world, &mut ctx);
+                    }
+                }
+            }
+            self.world.step();
+            for id in ids {
+                if self
+                    .runs
+                    .get(&id)
+                    .is_some_and(|r| r.outcome == Progress::Running)
+                {
+                    self.poll_run(id);
+                }
+            }
+        }
+    }
+}
+
+impl Leaves for SimLeaves {
+    fn action(&mut self, ctx: &LeafCtx, call: &Call) -> Result<LeafStatus, String> {
+        if ctx.first || !self.runs.contains_key(&ctx.instance) {
+            let def = self.setup.actions.get(&call.name);
+            let steps = match self.setup.skills.expand(def, call) {
+                Some(Ok(s)) => s,
+                Some(Err(e)) => return Ok(LeafStatus::FailedWith(e)),
+                None => {
+                    return Ok(LeafStatus::FailedWith(format!(
+                        "{}: the robot '{}' has no mapping for '{}' (add it to its skills file)",
+                        label(call),
+                        self.setup.skills.robot,
+                        call.name
+                    )))
+                }
+            };
+            let mut run = ActionRun::new(label(call), steps);
+            run.subject = self.world.held.map(|h| h.object);
+            self.runs.insert(ctx.instance, run);
+        }
+        let p = self.poll_run(ctx.instance).unwrap_or(Progress::Running);
+        Ok(match p {
+            Progress::Running => LeafStatus::Running,
+            done => {
+                let run = self.runs.remove(&ctx.instance).expect("present");
+                self.deeds.push(Deed {
+                    action: call.name.clone(),
+                    object: run
+                        .subject
+                        .or(run.found)
+                        .map(|i| self.world.objects[i].name.clone()),
+                    succeeded: done == Progress::Succeeded,
+                });
+                match done {
+                    Progress::Failed(reason) => LeafStatus::FailedWith(reason),
+                    _ => LeafStatus::Succeeded,
+                }
+            }
+        })
+    }
+
+    fn abort(&mut self, ctx: &LeafCtx, _call: &Call) {
+        self.flush(ctx.instance);
+        self.runs.remove(&ctx.instance);
+    }
+
+    fn condition(&mut self, ctx: &LeafCtx, call: &Call) -> Result<bool, String> {
+        // Visual conditions are answered by perception at once; other conditions are unknown to the robot.
+        let text = call
+            .args
+            .first()
+            .and_then(|a| a.as_text())
+            .unwrap_or("")
+            .to_string();
+        let q = Question {
+            text: text.clone(),
+            focus: self.world.held.map(|h| h.object),
+        };
+        let (yes, reason) = match self.perception.judge(&q, &self.world) {
+            Judgement::Yes(r) => (true, r),
+            Judgement::No(r) => (false, r),
+            Judgement::CannotJudge(r) => (false, r),
+            Judgement::Pending => (false, "the perception system did not answer in time".into()),
+        };
+        self.events.push(SimEvent {
+            tick: self.tick,
+            time: self.world.time,
+            instance: ctx.instance,
+            action: label(call),
+            step: "PERCEPTION".into(),
+            what: if yes {
+                "perceived yes".into()
+            } else {
+                "perceived no".into()
+            },
+            detail: reason.clone(),
+        });
+        self.conditions.push((text, yes, reason));
+        self.deeds.push(Deed {
+            action: call.name.clone(),
+            object: self
+                .world
+                .held
+                .map(|h| self.world.objects[h.object].name.clone()),
+            succeeded: yes,
+        });
+        Ok(yes)
+    }
+
+    fn delta_time(&mut self) -> f64 {
+        TICK_DT
+    }
+}
+
+/// A tree running in a simulated world.
+pub struct SimRun {
+    executor: Executor,
+    leaves: SimLeaves,
+    exec_events: Vec<Event>,
+    errors: Vec<String>,
+}
+
+/// How a run ended.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Outcome {
+    /// The root's final state.
+    pub root: State,
+    /// Ticks used.
+    pub ticks: u64,
+    /// Simulated seconds.
+    pub time: f64,
+    /// Whether the tick limit stopped it.
+    pub timed_out: bool,
+}
+
+impl SimRun {
+    /// Builds the world and the executor; `perception` answers visual checks, `seed` drives lotto and ranges.
+    pub fn new(
+        setup: &Setup,
+        tree: &Tree,
+        perception: Box<dyn Perception>,
+        seed: u64,
+    ) -> Result<SimRun, String> {
+        let world = World::build(&setup.env, setup.robot.clone(), &setup.skills)
+            .map_err(|e: WorldError| e.0)?;
+        let executor = Executor::new(tree, Options::seeded(seed)).map_err(|e| e.to_string())?;
+        Ok(SimRun {
+            executor,
+            leaves: SimLeaves {
+                setup: setup.clone(),
+                world,
+                perception,
+                runs: BTreeMap::new(),
+                tick: 0,
+                events: Vec::new(),
+                deeds: Vec::new(),
+                conditions: Vec::new(),
+            },
+            exec_events: Vec::new(),
+            errors: Vec::new(),
+        })
+    }
+
+    /// A run with ground-truth perception.
+    pub fn with_truth(setup: &Setup, tree: &Tree, seed: u64) -> Result<SimRun, String> {
+        SimRun::new(setup, tree, Box::new(GroundTruth), seed)
+    }
+
+    /// Ticks the tree once and advances the world by [`TICK_DT`]. Returns the root's state.
+    pub fn tick(&mut self) -> State {
+        self.leaves.tick = self.executor.tick() + 1;
+        let report = self.executor.step(&mut self.leaves);
+        if let Some(e) = &report.error {
+            self.errors.push(e.to_string());
+        }
+        self.exec_events.extend(report.events);
+        if report.root == State::Running {
+            self.leaves.advance();
+        }
+        report.root
+    }
+
+    /// Ticks until the root resolves or `max_ticks` pass.
+    pub fn run_to_end(&mut self, max_ticks: u64) -> Outcome {
+        let mut root = self.executor.root_state();
+        let mut ticks = 0;
+        while ticks < max_ticks {
+            root = self.tick();
+            ticks += 1;
+            if root.is_resolved() || !self.errors.is_empty() {
+                break;
+            }
+        }
+        Outcome {
+            root,
+            ticks,
+            time: self.leaves.world.time,
+            timed_out: !root.is_resolved() && ticks >= max_ticks,
+        }
+    }
+
+    /// The world.
+    pub fn world(&self) -> &World {
+        &self.leaves.world
+    }
+
+    /// The executor (node states).
+    pub fn executor(&self) -> &Executor {
+        &self.executor
+    }
+
+    /// The simulator's events so far.
+    pub fn sim_events(&self) -> &[SimEvent] {
+        &self.leaves.events
+    }
+
+    /// The executor's state changes so far.
+    pub fn exec_events(&self) -> &[Event] {
+        &self.exec_events
+    }
+
+    /// What each finished action did to which object.
+    pub fn deeds(&self) -> &[Deed] {
+        &self.leaves.deeds
+    }
+
+    /// Errors that stopped steps (a leaf that threw).
+    pub fn errors(&self) -> &[String] {
+        &self.errors
+    }
+
+    /// The running actions: instance, label, current low-level step.
+    pub fn running_actions(&self) -> Vec<(InstanceId, String, Option<String>)> {
+        self.leaves
+            .runs
+            .iter()
+            .map(|(id, r)| (*id, r.label.clone(), r.current_step()))
+            .collect()
+    }
+
+    /// The whole run as JSON lines: a header, then per tick the executor's state changes, the
+    /// simulator's events and a closing `step` line, then the final poses of every object.
+    pub fn trace_jsonl(&self, header: serde_json::Value) -> String {
+        let mut out = String::new();
+        let mut line = |v: serde_json::Value| {
+            out.push_str(&v.to_string());
+            out.push('\n');
+        };
+        line(
+            json!({"type": "header", "run": header, "instances": self.executor.trace_header().instances}),
+        );
+        let last = self.executor.tick();
+        let (mut ei, mut si) = (0, 0);
+        let ev = &self.exec_events;
+        let se = &self.leaves.events;
+        for tick in 1..=last {
+            while ei < ev.len() && ev[ei].tick == tick {
+                line(
+                    json!({"type": "event", "tick": tick, "instance": ev[ei].instance, "node": ev[ei].node.0,
+                            "from": ev[ei].from, "to": ev[ei].to, "reason": ev[ei].reason}),
+                );
+                ei += 1;
+            }
+            while si < se.len() && se[si].tick <= tick {
+                let s = &se[si];
+                line(
+                    json!({"type": "sim", "tick": s.tick, "time": s.time, "instance": s.instance, "action": s.action,
+                            "step": s.step, "what": s.what, "detail": s.detail}),
+                );
+                si += 1;
+            }
+        }
+        let w = &self.leaves.world;
+        for (i, o) in w.objects.iter().enumerate() {
+            let p = w.object_pose(i);
+            let t = p.translation.vector;
+            let q = p.rotation.coords;
+            line(
+                json!({"type": "final", "object": o.name, "position": [t.x, t.y, t.z],
+                        "orientation": [q.x, q.y, q.z, q.w], "liquid": o.liquid}),
+            );
+        }
+        line(
+            json!({"type": "end", "ticks": last, "time": w.time, "root": self.executor.root_state()}),
+        );
+        out
+    }
+}
+
+/// The robot shipped with the program (`assets/robots/cafe_bot`), embedded so it works everywhere.
+pub const CAFE_BOT_URDF: &str = include_str!("../../assets/robots/cafe_bot/robot.urdf");
+/// The shipped robot's skill mapping.
+pub const CAFE_BOT_SKILLS: &str = include_str!("../../assets/robots/cafe_bot/skills.json");
+
+impl Setup {
+    /// A setup from a scene's environment and actions and a robot's skills and URDF texts.
+    pub fn new(
+        env: Environment,
+        actions: ActionSet,
+        skills_json: &str,
+        urdf: &str,
+    ) -> Result<Setup, String> {
+        let skills = SkillMap::from_json_str(skills_json).map_err(|e| format!("skills: {e}"))?;
+        let robot = RobotModel::from_urdf(urdf).map_err(|e| format!("URDF: {e}"))?;
+        Ok(Setup {
+            env: Arc::new(env),
+            actions: Arc::new(actions),
+            skills: Arc::new(skills),
+            robot: Arc::new(robot),
+        })
+    }
+
+    /// A setup with the shipped cafe_bot.
+    pub fn with_cafe_bot(env: Environment, actions: ActionSet) -> Result<Setup, String> {
+        Setup::new(env, actions, CAFE_BOT_SKILLS, CAFE_BOT_URDF)
+    }
+
+    /// A setup from a robot folder holding `skills.json` and the URDF it names (native only).
+    #[cfg(not(target_arch = "wasm32"))]
+    pub fn with_robot_dir(
+        env: Environment,
+        actions: ActionSet,
+        dir: &std::path::Path,
+    ) -> Result<Setup, String> {
+        let read = |p: std::path::PathBuf| {
+            std::fs::read_to_string(&p).map_err(|e| format!("{}: cannot read: {e}", p.display()))
+        };
+        let skills_text = read(dir.join("skills.json"))?;
+        let skills = SkillMap::from_json_str(&skills_text)
+            .map_err(|e| format!("{}/skills.json: {e}", dir.display()))?;
+        let urdf = read(dir.join(&skills.urdf))?;
+        Setup::new(env, actions, &skills_text, &urdf)
+    }
+}

@@ -1,0 +1,986 @@
+//! Performing one BT action as its low-level steps: controllers over simulated time.
+//!
+//! An [`ActionRun`] walks the steps the robot mapping gives for a node. Instant steps (FIND, CONDITION)
+//! finish at once; motion steps (NAVIGATION, LOOK, BRING, GRASP, POUR, ...) move the base and joints at
+//! their speed limits each physics step. Failures are outcomes with a reason, never panics.
+
+use super::perception::{Judgement, Perception, Question};
+use super::skills::{SkillMap, Step, StepKind};
+use super::world::{AssetKind, World, PHYSICS_DT};
+use crate::robot::{solve_ik, IkOptions};
+use crate::scene::Environment;
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+
+/// How far an object may be from the camera for FIND to see it, metres.
+pub const FIND_RANGE: f64 = 2.5;
+/// How close the tool must be to an object's grasp point to close on it, metres.
+pub const GRASP_TOLERANCE: f64 = 0.04;
+
+/// Where an action stands.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Progress {
+    /// Still moving.
+    Running,
+    /// All steps done (or a step ended the action early with success).
+    Succeeded,
+    /// A step failed, with the reason.
+    Failed(String),
+}
+
+/// Something that happened inside an action, for the trace and the UI.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepEvent {
+    /// Simulated time, seconds.
+    pub time: f64,
+    /// Index of the step in the action's list.
+    pub index: usize,
+    /// The step, described (`NAVIGATION to=table_area`).
+    pub step: String,
+    /// `started`, `done`, `failed`, `succeeded early`, or a perception answer.
+    pub what: String,
+    /// Details: the reason of a failure, the answer of a perception.
+    pub detail: String,
+}
+
+/// What a step is doing over time.
+#[derive(Debug, Clone)]
+enum Active {
+    /// Driving to x, y, heading.
+    Drive { target: [f64; 3], phase: u8 },
+    /// Moving joints to targets at their speed limits; then an optional finishing touch.
+    Joints {
+        target: Vec<f64>,
+        speed: f64,
+        then: Finish,
+    },
+    /// Waiting until a time.
+    Wait { until: f64 },
+    /// Waiting for a perception answer.
+    Perceive { question: String },
+}
+
+/// What happens when a joint motion ends.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Finish {
+    Nothing,
+    Attach(usize),
+    Release,
+    SetOpen(bool),
+    Clean,
+    Dispense,
+}
+
+/// Shared read-only context of a run: the scene and the robot's mapping.
+pub struct Context<'a> {
+    /// The environment (locations, relations).
+    pub env: &'a Environment,
+    /// The robot mapping.
+    pub skills: &'a SkillMap,
+    /// The perception system.
+    pub perception: &'a mut dyn Perception,
+}
+
+/// One BT action being performed.
+#[derive(Debug, Clone)]
+pub struct ActionRun {
+    /// The node's call, for messages (`PickUp(cup, table, table_area)`).
+    pub label: String,
+    steps: Vec<Step>,
+    index: usize,
+    active: Option<Active>,
+    /// The object FIND found (index into the world's objects).
+    pub found: Option<usize>,
+    /// The object the action is about: the one in hand when it started, else the one FIND found.
+    pub subject: Option<usize>,
+    perceived: Option<bool>,
+    /// What happened so far.
+    pub events: Vec<StepEvent>,
+    /// The final outcome once resolved.
+    pub outcome: Progress,
+    /// Perception exchanges: question, answer yes/no, reason.
+    pub perceptions: Vec<(String, bool, String)>,
+}
+
+fn yaw_of(d: Vector3<f64>) -> f64 {
+    d.y.atan2(d.x)
+}
+
+fn level(yaw: f64) -> UnitQuaternion<f64> {
+    UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw)
+}
+
+fn wrap_angle(a: f64) -> f64 {
+    let mut a = a % std::f64::consts::TAU;
+    if a > std::f64::consts::PI {
+        a -= std::f64::consts::TAU;
+    } else if a < -std::f64::consts::PI {
+        a += std::f64::consts::TAU;
+    }
+    a
+}
+
+impl ActionRun {
+    /// A run of `steps` for the node labelled `label`.
+    pub fn new(label: String, steps: Vec<Step>) -> Self {
+        ActionRun {
+            label,
+            steps,
+            index: 0,
+            active: None,
+            found: None,
+            subject: None,
+            perceived: None,
+            events: Vec::new(),
+            outcome: Progress::Running,
+            perceptions: Vec::new(),
+        }
+    }
+
+    /// The step now being performed, described, if any.
+    pub fn current_step(&self) -> Option<String> {
+        if self.outcome != Progress::Running {
+            return None;
+        }
+        self.steps.get(self.index).map(|s| s.describe())
+    }
+
+    /// The index of the step now being performed.
+    pub fn step_index(&self) -> usize {
+        self.index
+    }
+
+    /// The action's steps.
+    pub fn steps(&self) -> &[Step] {
+        &self.steps
+    }
+
+    /// The object or asset the current step targets, for highlighting.
+    pub fn target(&self) -> Option<String> {
+        let s = self.steps.get(self.index)?;
+        ["object", "at", "asset", "on", "to"]
+            .iter()
+            .find_map(|k| s.text(k).map(str::to_string))
+    }
+
+    fn log(&mut self, world: &World, what: &str, detail: String) {
+        let step = self
+            .steps
+            .get(self.index)
+            .map(|s| s.describe())
+            .unwrap_or_default();
+        self.events.push(StepEvent {
+            time: world.time,
+            index: self.index,
+            step,
+            what: what.to_string(),
+            detail,
+        });
+    }
+
+    fn fail(&mut self, world: &World, reason: String) -> Progress {
+        self.log(world, "failed", reason.clone());
+        self.active = None;
+        self.outcome = Progress::Failed(format!("{}: {reason}", self.label));
+        self.outcome.clone()
+    }
+
+    fn next(&mut self, world: &World) {
+        self.log(world, "done", String::new());
+        self.active = None;
+        self.index += 1;
+    }
+
+    /// Runs instant steps and starts the next motion step; returns where the action stands.
+    pub fn poll(&mut self, world: &mut World, ctx: &mut Context<'_>) -> Progress {
+        for _ in 0..=self.steps.len() {
+            if self.outcome != Progress::Running {
+                return self.outcome.clone();
+            }
+            if let Some(Active::Perceive { question }) = &self.active {
+                let question = question.clone();
+                match self.perceive(&question, world, ctx) {
+                    Some(p) => return p,
+                    None => continue,
+                }
+            }
+            if self.active.is_some() {
+                return Progress::Running;
+            }
+            if self.index >= self.steps.len() {
+                self.outcome = Progress::Succeeded;
+                return Progress::Succeeded;
+            }
+            let step = self.steps[self.index].clone();
+            self.log(world, "started", String::new());
+            if let Err(reason) = self.start(&step, world, ctx) {
+                return self.fail(world, reason);
+            }
+        }
+        self.outcome.clone()
+    }
+
+    /// Asks the perception system; `Some` when the action is resolved or still waiting.
+    fn perceive(
+        &mut self,
+        question: &str,
+        world: &World,
+        ctx: &mut Context<'_>,
+    ) -> Option<Progress> {
+        let q = Question {
+            text: question.to_string(),
+            focus: self.found.or(world.held.map(|h| h.object)),
+        };
+        match ctx.perception.judge(&q, world) {
+            Judgement::Pending => Some(Progress::Running),
+            Judgement::CannotJudge(reason) => Some(self.fail(world, reason)),
+            Judgement::Yes(reason) => self.perceived(question, true, reason, world),
+            Judgement::No(reason) => self.perceived(question, false, reason, world),
+        }
+    }
+
+    /// Records a perception answer and moves on to the next step.
+    fn perceived(
+        &mut self,
+        question: &str,
+        yes: bool,
+        reason: String,
+        world: &World,
+    ) -> Option<Progress> {
+        self.perceived = Some(yes);
+        self.perceptions
+            .push((question.to_string(), yes, reason.clone()));
+        self.log(
+            world,
+            if yes { "perceived yes" } else { "perceived no" },
+            reason,
+        );
+        self.next(world);
+        None
+    }
+
+    /// Advances the running motion by one physics step (the caller steps the world afterwards).
+    pub fn advance(&mut self, world: &mut World, ctx: &mut Context<'_>) {
+        let Some(active) = self.active.clone() else {
+            return;
+        };
+        match active {
+            Active::Drive { target, phase } => {
+                let (lin, ang) = ctx.skills.base_speed;
+                let b = world.robot.base;
+                let (dx, dy) = (target[0] - b[0], target[1] - b[1]);
+                let dist = (dx * dx + dy * dy).sqrt();
+                let mut phase = phase;
+                let max_turn = ang * PHYSICS_DT;
+                let mut base = b;
+                match phase {
+                    0 if dist > 0.01 => {
+                        let err = wrap_angle(dy.atan2(dx) - b[2]);
+                        base[2] = wrap_angle(b[2] + err.clamp(-max_turn, max_turn));
+                        if err.abs() <= max_turn {
+                            phase = 1;
+                        }
+                    }
+                    0 | 1 if dist > 0.0005 => {
+                        phase = 1;
+                        let stepd = (lin * PHYSICS_DT).min(dist);
+                        base[0] += dx / dist * stepd;
+                        base[1] += dy / dist * stepd;
+                        if dist - stepd <= 0.0005 {
+                            base[0] = target[0];
+                            base[1] = target[1];
+                            phase = 2;
+                        }
+                    }
+                    _ => {
+                        base[0] = target[0];
+                        base[1] = target[1];
+                        let err = wrap_angle(target[2] - b[2]);
+                        base[2] = wrap_angle(b[2] + err.clamp(-max_turn, max_turn));
+                        phase = 2;
+                        if err.abs() <= max_turn {
+                            base[2] = target[2];
+                            phase = 3;
+                        }
+                    }
+                }
+                world.robot.base = base;
+                if phase == 3 {
+                    self.next(world);
+                } else {
+                    self.active = Some(Active::Drive { target, phase });
+                }
+            }
+            Active::Joints {
+                target,
+                speed,
+                then,
+            } => {
+                let model = world.robot.model.clone();
+                let mut done = true;
+                for (i, j) in model.joints.iter().enumerate() {
+                    if !j.is_actuated() {
+                        continue;
+                    }
+                    let max = j.velocity * speed * PHYSICS_DT;
+                    let d = target[i] - world.robot.q[i];
+                    if d.abs() > max {
+                        world.robot.q[i] += max * d.signum();
+                        done = false;
+                    } else {
+                        world.robot.q[i] = target[i];
+                    }
+                }
+                if done {
+                    match then {
+                        Finish::Nothing => {}
+                        Finish::Attach(o) => world.attach(o),
+                        Finish::Release => {
+                            world.release();
+                        }
+                        Finish::SetOpen(open) => {
+                            if let Some(name) =
+                                self.steps[self.index].text("asset").map(str::to_string)
+                            {
+                                if let Some(a) = world.asset_mut(&name) {
+                                    a.open = open;
+                                }
+                            }
+                        }
+                        Finish::Clean => {
+                            if let Some(name) =
+                                self.steps[self.index].text("asset").map(str::to_string)
+                            {
+                                if let Some(a) = world.asset_mut(&name) {
+                                    a.dirt = 0.0;
+                                }
+                            }
+                        }
+                        Finish::Dispense => {
+                            if let Some(name) =
+                                self.steps[self.index].text("asset").map(str::to_string)
+                            {
+                                dispense(world, &name);
+                            }
+                        }
+                    }
+                    self.next(world);
+                } else {
+                    self.active = Some(Active::Joints {
+                        target,
+                        speed,
+                        then,
+                    });
+                }
+            }
+            Active::Wait { until } => {
+                if world.time + PHYSICS_DT + 1e-9 >= until {
+                    self.next(world);
+                }
+            }
+            Active::Perceive { .. } => {}
+        }
+        let _ = ctx;
+    }
+
+    /// Starts a step: instant steps finish here (moving to the next), motion steps set `active`.
+    fn start(
+        &mut self,
+        step: &Step,
+        world: &mut World,
+        ctx: &mut Context<'_>,
+    ) -> Result<(), String> {
+        match step.kind {
+            StepKind::Condition => {
+                let check = step.text("check").unwrap_or("true");
+                let (ok, why) = self.check(check, world, ctx)?;
+                let on = |k: &str, default: &str| step.text(k).unwrap_or(default).to_string();
+                let action = if ok {
+                    on("on_true", "continue")
+                } else {
+                    on("on_false", "fail")
+                };
+                match action.as_str() {
+                    "continue" => self.next(world),
+                    "succeed" => {
+                        self.log(world, "succeeded early", why);
+                        self.outcome = Progress::Succeeded;
+                    }
+                    "fail" => {
+                        return Err(format!(
+                            "condition {check} {}: {why}",
+                            if ok { "holds" } else { "does not hold" }
+                        ))
+                    }
+                    other => {
+                        return Err(format!(
+                            "the mapping's CONDITION has unknown outcome '{other}'"
+                        ))
+                    }
+                }
+                Ok(())
+            }
+            StepKind::Find => {
+                if let Some(object) = step.text("object") {
+                    let on = step.text("on");
+                    let i = self.find_object(object, on, world)?;
+                    self.found = Some(i);
+                    self.subject = self.subject.or(Some(i));
+                    let name = world.objects[i].name.clone();
+                    self.log(world, "found", name);
+                } else if let Some(asset) = step.text("asset") {
+                    let a = world.asset(asset).ok_or_else(|| {
+                        format!("asset not found: there is no {asset} in the scene")
+                    })?;
+                    let d = distance_2d(&a.top_center(), world.robot.base);
+                    if d > FIND_RANGE + a.shape.size()[0].max(a.shape.size()[1]) / 2.0 {
+                        return Err(format!(
+                            "asset not found: the {asset} is {d:.1} m away, out of view"
+                        ));
+                    }
+                }
+                self.next(world);
+                Ok(())
+            }
+            StepKind::Navigation => {
+                let to = step.text("to").ok_or("NAVIGATION needs 'to'")?;
+                let loc = ctx
+                    .env
+                    .location(to)
+                    .ok_or_else(|| format!("unknown location '{to}'"))?;
+                let p = loc
+                    .position
+                    .ok_or_else(|| format!("location '{to}' has no position"))?;
+                let yaw = loc
+                    .orientation
+                    .map(|q| {
+                        super::world::scene_pose(p, Some(q))
+                            .rotation
+                            .euler_angles()
+                            .2
+                    })
+                    .unwrap_or(world.robot.base[2]);
+                self.active = Some(Active::Drive {
+                    target: [p[0], p[1], yaw],
+                    phase: 0,
+                });
+                Ok(())
+            }
+            StepKind::Look => {
+                let at = step.text("at").ok_or("LOOK needs 'at'")?;
+                let point = self.point_of(at, world, ctx)?;
+                let target = look_joints(world, ctx.skills, &point)?;
+                self.active = Some(Active::Joints {
+                    target,
+                    speed: 1.0,
+                    then: Finish::Nothing,
+                });
+                Ok(())
+            }
+            StepKind::Bring | StepKind::Prepare | StepKind::Pick => {
+                let pose = match step.kind {
+                    StepKind::Prepare => self.named_pose(
+                        if world.held.is_some() {
+                            "carry"
+                        } else {
+                            "tuck"
+                        },
+                        world,
+                        ctx,
+                    )?,
+                    StepKind::Pick => {
+                        if world.held.is_none() {
+                            return Err("nothing in hand to lift".into());
+                        }
+                        let h = step.number("height").unwrap_or(0.1);
+                        let t = world.tool_pose();
+                        Isometry3::from_parts(
+                            Translation3::from(t.translation.vector + Vector3::new(0.0, 0.0, h)),
+                            t.rotation,
+                        )
+                    }
+                    _ => self.bring_target(step, world, ctx)?,
+                };
+                let mut target = reach(world, ctx.skills, &pose, 0.3)?;
+                if step.text("to") == Some("pre_grasp") {
+                    if let Some(g) = world.robot.model.joint(&ctx.skills.gripper_joint) {
+                        target[g] = ctx.skills.gripper_range.0;
+                    }
+                }
+                self.active = Some(Active::Joints {
+                    target,
+                    speed: 1.0,
+                    then: Finish::Nothing,
+                });
+                Ok(())
+            }
+            StepKind::Grasp => {
+                if let Some(h) = world.held {
+                    return Err(format!(
+                        "the hand already holds {}",
+                        world.objects[h.object].name
+                    ));
+                }
+                let object = step.text("object").ok_or("GRASP needs 'object'")?;
+                let i = self
+                    .found
+                    .filter(|&i| matches(world, i, object))
+                    .ok_or_else(|| format!("nothing to grasp: no {object} was found first"))?;
+                let d = (world.object_center(i) - world.tool_pose().translation.vector)
+                    .coords
+                    .norm();
+                if d > GRASP_TOLERANCE {
+                    return Err(format!(
+                        "nothing to grasp: {} is {d:.2} m from the hand",
+                        world.objects[i].name
+                    ));
+                }
+                let mut target = world.robot.q.clone();
+                if let Some(g) = world.robot.model.joint(&ctx.skills.gripper_joint) {
+                    target[g] = ctx.skills.gripper_range.1;
+                }
+                self.active = Some(Active::Joints {
+                    target,
+                    speed: 1.0,
+                    then: Finish::Attach(i),
+                });
+                Ok(())
+            }
+            StepKind::Release => {
+                if world.held.is_none() {
+                    return Err("nothing in hand to release".into());
+                }
+                let mut target = world.robot.q.clone();
+                if let Some(g) = world.robot.model.joint(&ctx.skills.gripper_joint) {
+                    target[g] = ctx.skills.gripper_range.0;
+                }
+                self.active = Some(Active::Joints {
+                    target,
+                    speed: 1.0,
+                    then: Finish::Release,
+                });
+                Ok(())
+            }
+            StepKind::Pour => {
+                let h = world.held.ok_or("nothing in hand to pour")?;
+                let angle = step.number("angle").unwrap_or(2.0);
+                let tool = world.tool_pose();
+                let yaw = yaw_of(tool.rotation * Vector3::x());
+                // Tilt about the tool's forward axis, from level.
+                let rot = level(yaw) * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), -angle);
+                let pose = Isometry3::from_parts(tool.translation, rot);
+                let target = reach(world, ctx.skills, &pose, 1.0)?;
+                let _ = h;
+                self.active = Some(Active::Joints {
+                    target,
+                    speed: 0.6,
+                    then: Finish::Nothing,
+                });
+                Ok(())
+            }
+            StepKind::Wait => {
+                let s = step.number("seconds").unwrap_or(1.0).max(0.0);
+                self.active = Some(Active::Wait {
+                    until: world.time + s,
+                });
+                Ok(())
+            }
+            StepKind::Perception => {
+                let q = step.text("question").ok_or("PERCEPTION needs 'question'")?;
+                self.active = Some(Active::Perceive {
+                    question: q.to_string(),
+                });
+                Ok(())
+            }
+            StepKind::Wipe => {
+                let h = world.held.ok_or("nothing in hand to wipe with")?;
+                let o = &world.objects[h.object];
+                if !is_wiper(&o.type_name) {
+                    return Err(format!("cannot wipe with {} (a {})", o.name, o.type_name));
+                }
+                let asset = step.text("asset").ok_or("WIPE needs 'asset'")?;
+                let a = world
+                    .asset(asset)
+                    .ok_or_else(|| format!("there is no {asset} in the scene"))?;
+                let top = a.top_center();
+                let yaw = world.robot.base[2];
+                let pose = Isometry3::from_parts(
+                    Translation3::new(top.x, top.y, top.z + 0.03),
+                    level(yaw),
+                );
+                let pose = nearer(world, pose, 0.55);
+                let target = reach(world, ctx.skills, &pose, 0.0)?;
+                self.active = Some(Active::Joints {
+                    target,
+                    speed: 0.8,
+                    then: Finish::Clean,
+                });
+                Ok(())
+            }
+            StepKind::Push | StepKind::Open | StepKind::Close => {
+                if step.kind != StepKind::Push && world.held.is_some() {
+                    return Err("the hand must be empty to grasp the handle".into());
+                }
+                let asset = step.text("asset").ok_or("the step needs 'asset'")?;
+                let a = world
+                    .asset(asset)
+                    .ok_or_else(|| format!("there is no {asset} in the scene"))?;
+                let s = a.shape.size();
+                let center = a.pose * Point3::new(0.0, 0.0, s[2] * 0.6);
+                let yaw = world.robot.base[2];
+                let pose = nearer(
+                    world,
+                    Isometry3::from_parts(Translation3::from(center.coords), level(yaw)),
+                    0.6,
+                );
+                let target = reach(world, ctx.skills, &pose, 0.0)?;
+                let then = match step.kind {
+                    StepKind::Push => Finish::Dispense,
+                    StepKind::Open => Finish::SetOpen(true),
+                    _ => Finish::SetOpen(false),
+                };
+                self.active = Some(Active::Joints {
+                    target,
+                    speed: 1.0,
+                    then,
+                });
+                Ok(())
+            }
+        }
+    }
+
+    /// Evaluates a CONDITION check; returns whether it holds and why.
+    fn check(
+        &self,
+        check: &str,
+        world: &World,
+        ctx: &Context<'_>,
+    ) -> Result<(bool, String), String> {
+        let held = world.held.map(|h| world.objects[h.object].name.clone());
+        let (name, arg) = match check.split_once('(') {
+            Some((n, rest)) => (n.trim(), Some(rest.trim_end_matches(')').trim())),
+            None => (check.trim(), None),
+        };
+        Ok(match (name, arg) {
+            ("found", _) => (self.found.is_some(), "FIND found nothing".into()),
+            ("perceived", _) => match self.perceived {
+                Some(yes) => (
+                    yes,
+                    if yes {
+                        "the visual check said yes".into()
+                    } else {
+                        "the visual check said no".into()
+                    },
+                ),
+                None => (false, "no perception was made".into()),
+            },
+            ("hand_empty", _) => (
+                held.is_none(),
+                held.map(|h| format!("the hand holds {h}"))
+                    .unwrap_or_else(|| "the hand is empty".into()),
+            ),
+            ("holding", Some(x)) => {
+                let ok = world.held.is_some_and(|h| matches(world, h.object, x));
+                (
+                    ok,
+                    held.map(|h| format!("the hand holds {h}"))
+                        .unwrap_or_else(|| "the hand is empty".into()),
+                )
+            }
+            ("at", Some(loc)) => {
+                let p = ctx
+                    .env
+                    .location(loc)
+                    .and_then(|l| l.position)
+                    .ok_or_else(|| format!("unknown location '{loc}'"))?;
+                let d = ((p[0] - world.robot.base[0]).powi(2)
+                    + (p[1] - world.robot.base[1]).powi(2))
+                .sqrt();
+                (d < 0.1, format!("the robot is {d:.2} m from {loc}"))
+            }
+            ("true", None) => (true, String::new()),
+            _ => {
+                return Err(format!(
+                    "the mapping's CONDITION check '{check}' is unknown"
+                ))
+            }
+        })
+    }
+
+    fn find_object(&self, object: &str, on: Option<&str>, world: &World) -> Result<usize, String> {
+        let asset = match on {
+            Some(a) => Some(
+                world
+                    .asset(a)
+                    .ok_or_else(|| format!("object not found: there is no {a} in the scene"))?,
+            ),
+            None => None,
+        };
+        if let Some(a) = asset {
+            if !a.open && a.kind == AssetKind::Container && a.openable {
+                return Err(format!("object not found: the {} is closed", a.name));
+            }
+        }
+        let cam = world.camera_pose();
+        let mut best: Option<(f64, usize)> = None;
+        for i in 0..world.objects.len() {
+            if !matches(world, i, object) || world.held.is_some_and(|h| h.object == i) {
+                continue;
+            }
+            if let Some(a) = asset {
+                if !(world.is_on(i, a) || world.is_inside(i, a)) {
+                    continue;
+                }
+            }
+            let d = (world.object_center(i) - cam.translation.vector)
+                .coords
+                .norm();
+            if d > FIND_RANGE {
+                continue;
+            }
+            if best.is_none_or(|(bd, _)| d < bd - 1e-9) {
+                best = Some((d, i));
+            }
+        }
+        best.map(|(_, i)| i).ok_or_else(|| match on {
+            Some(a) => format!("object not found: no {object} on the {a} in view"),
+            None => format!("object not found: no {object} in view"),
+        })
+    }
+
+    /// A world point for LOOK: an object, an asset, or a location (its first asset).
+    fn point_of(
+        &self,
+        name: &str,
+        world: &World,
+        ctx: &Context<'_>,
+    ) -> Result<Point3<f64>, String> {
+        if let Some(i) = self.found.filter(|&i| matches(world, i, name)) {
+            return Ok(world.object_center(i));
+        }
+        if let Some(i) = world.objects.iter().position(|o| o.name == name) {
+            return Ok(world.object_center(i));
+        }
+        if let Some(a) = world.asset(name) {
+            return Ok(a.top_center());
+        }
+        if ctx.env.location(name).is_some() {
+            if let Some(a) = ctx.env.assets_at(name).first().and_then(|a| world.asset(a)) {
+                return Ok(a.top_center());
+            }
+            let b = world.robot.base;
+            return Ok(Point3::new(b[0] + b[2].cos(), b[1] + b[2].sin(), 0.5));
+        }
+        Err(format!("nothing called '{name}' to look at"))
+    }
+
+    fn named_pose(
+        &self,
+        name: &str,
+        world: &World,
+        ctx: &Context<'_>,
+    ) -> Result<Isometry3<f64>, String> {
+        let p = ctx
+            .skills
+            .poses
+            .get(name)
+            .ok_or_else(|| format!("the robot mapping has no pose '{name}'"))?;
+        let local = super::world::scene_pose(p.position, Some(p.orientation));
+        Ok(world.robot.base_pose() * local)
+    }
+
+    fn bring_target(
+        &self,
+        step: &Step,
+        world: &World,
+        ctx: &Context<'_>,
+    ) -> Result<Isometry3<f64>, String> {
+        let to = step.text("to").ok_or("BRING needs 'to'")?;
+        let base = world.robot.base;
+        match to {
+            "pre_grasp" | "grasp" => {
+                let object = step
+                    .text("object")
+                    .ok_or("BRING to a grasp needs 'object'")?;
+                let i = self
+                    .found
+                    .filter(|&i| matches(world, i, object))
+                    .ok_or_else(|| format!("no {object} was found to reach for"))?;
+                let c = world.object_center(i);
+                let d = Vector3::new(c.x - base[0], c.y - base[1], 0.0);
+                let d = if d.norm() > 1e-6 {
+                    d.normalize()
+                } else {
+                    Vector3::x()
+                };
+                let back = if to == "pre_grasp" { 0.12 } else { 0.0 };
+                Ok(Isometry3::from_parts(
+                    Translation3::from(c.coords - d * back),
+                    level(yaw_of(d)),
+                ))
+            }
+            "above" => {
+                let asset = step.text("asset").ok_or("BRING above needs 'asset'")?;
+                let a = world
+                    .asset(asset)
+                    .ok_or_else(|| format!("there is no {asset} in the scene"))?;
+                let h = step.number("height").unwrap_or(0.2);
+                let top = a.top_center();
+                let held_h = world
+                    .held
+                    .map(|h| world.objects[h.object].shape.height())
+                    .unwrap_or(0.0);
+                let d = Vector3::new(top.x - base[0], top.y - base[1], 0.0);
+                let yaw = if d.norm() > 1e-6 { yaw_of(d) } else { base[2] };
+                Ok(Isometry3::from_parts(
+                    Translation3::new(top.x, top.y, top.z + h + held_h / 2.0),
+                    level(yaw),
+                ))
+            }
+            "place" => {
+                let asset = step.text("asset").ok_or("BRING to place needs 'asset'")?;
+                let a = world
+                    .asset(asset)
+                    .ok_or_else(|| format!("there is no {asset} in the scene"))?;
+                let h = world.held.ok_or("nothing in hand to place")?;
+                let top = a.top_center();
+                let offset_z = -(h.offset.translation.z);
+                let d = Vector3::new(top.x - base[0], top.y - base[1], 0.0);
+                let yaw = if d.norm() > 1e-6 { yaw_of(d) } else { base[2] };
+                let pose = Isometry3::from_parts(
+                    Translation3::new(top.x, top.y, top.z + offset_z + 0.005),
+                    level(yaw),
+                );
+                Ok(nearer(world, pose, 0.55))
+            }
+            named => self.named_pose(named, world, ctx),
+        }
+    }
+}
+
+/// Whether object `i` is `name` or of type `name`.
+fn matches(world: &World, i: usize, name: &str) -> bool {
+    world.objects[i].name == name || world.objects[i].type_name == name
+}
+
+fn is_wiper(type_name: &str) -> bool {
+    ["cloth", "sponge", "towel", "rag"]
+        .iter()
+        .any(|w| type_name.contains(w))
+}
+
+fn distance_2d(p: &Point3<f64>, base: [f64; 3]) -> f64 {
+    ((p.x - base[0]).powi(2) + (p.y - base[1]).powi(2)).sqrt()
+}
+
+/// Pulls a target towards the robot so it is at most `max` metres (horizontally) from the base.
+fn nearer(world: &World, pose: Isometry3<f64>, max: f64) -> Isometry3<f64> {
+    let b = world.robot.base;
+    let p = pose.translation.vector;
+    let d = Vector3::new(p.x - b[0], p.y - b[1], 0.0);
+    if d.norm() <= max {
+        return pose;
+    }
+    let q = Vector3::new(b[0], b[1], p.z) + d.normalize() * max;
+    Isometry3::from_parts(Translation3::from(q), pose.rotation)
+}
+
+/// Solves IK for the tool to reach `pose`; an error says how far short it falls.
+fn reach(
+    world: &World,
+    skills: &SkillMap,
+    pose: &Isometry3<f64>,
+    orientation_weight: f64,
+) -> Result<Vec<f64>, String> {
+    let model = &world.robot.model;
+    let root = model
+        .link(&skills.chain_root)
+        .ok_or_else(|| format!("the robot has no link '{}'", skills.chain_root))?;
+    let chain = model
+        .chain(root, world.tool_link)
+        .ok_or("the tool link is not below the chain root")?;
+    let opts = IkOptions {
+        orientation_weight: orientation_weight.max(0.0),
+        position_tolerance: 0.01,
+        orientation_tolerance: 0.15,
+        ..IkOptions::default()
+    };
+    let base = world.robot.base_pose();
+    let mut best = solve_ik(
+        model,
+        &base,
+        &chain,
+        world.tool_link,
+        pose,
+        &world.robot.q,
+        &opts,
+    );
+    // The current configuration may sit in a poor basin (a stretched arm is singular): try the mapping's
+    // seed configurations in order, deterministically.
+    for seed in &skills.ik_seeds {
+        if best.converged {
+            break;
+        }
+        let mut q0 = world.robot.q.clone();
+        for (name, v) in seed {
+            if let Some(j) = model.joint(name) {
+                q0[j] = model.joints[j].clamp(*v);
+            }
+        }
+        let sol = solve_ik(model, &base, &chain, world.tool_link, pose, &q0, &opts);
+        if sol.converged || sol.position_error < best.position_error {
+            best = sol;
+        }
+    }
+    if !best.converged {
+        let p = pose.translation.vector;
+        return Err(format!(
+            "target out of reach: the hand stops {:.2} m short of ({:.2}, {:.2}, {:.2})",
+            best.position_error, p.x, p.y, p.z
+        ));
+    }
+    Ok(best.q)
+}
+
+/// Head pan and tilt that point the camera at `p`, other joints unchanged.
+fn look_joints(world: &World, skills: &SkillMap, p: &Point3<f64>) -> Result<Vec<f64>, String> {
+    let model = &world.robot.model;
+    let pan = model
+        .joint(&skills.head_joints.0)
+        .ok_or("the robot has no head pan joint")?;
+    let tilt = model
+        .joint(&skills.head_joints.1)
+        .ok_or("the robot has no head tilt joint")?;
+    let mut q = world.robot.q.clone();
+    // Two fixed-point passes: pan from the pan joint's frame, then tilt from the tilt joint's frame.
+    for _ in 0..3 {
+        let poses = model.link_poses(&world.robot.base_pose(), &q);
+        let pj = &model.joints[pan];
+        let frame = poses[pj.parent] * pj.origin;
+        let local = frame.inverse() * p;
+        q[pan] = pj.clamp(local.y.atan2(local.x));
+        let poses = model.link_poses(&world.robot.base_pose(), &q);
+        let tj = &model.joints[tilt];
+        let frame = poses[tj.parent] * tj.origin;
+        let local = frame.inverse() * p;
+        let horizontal = (local.x * local.x + local.y * local.y).sqrt();
+        q[tilt] = tj.clamp((-local.z).atan2(horizontal));
+    }
+    Ok(q)
+}
+
+/// A PUSH on a dispenser fills every container standing on it.
+fn dispense(world: &mut World, asset: &str) {
+    let Some(a) = world.asset(asset).cloned() else {
+        return;
+    };
+    let Some(kind) = a.dispenses.clone() else {
+        return;
+    };
+    for i in 0..world.objects.len() {
+        if world.is_on(i, &a) {
+            let o = &mut world.objects[i];
+            o.liquid = 0.2;
+            o.liquid_kind = kind.clone();
+        }
+    }
+}
