@@ -38,3 +38,98 @@ fn cafe_tree_clears_the_table_with_ground_truth() {
     }
     assert_eq!(out.root, State::Succeeded, "{out:?}");
 }
+
+#[test]
+fn same_scene_tree_and_seed_give_the_same_trace_bit_for_bit() {
+    let (setup, tree) = cafe();
+    let trace = |seed| {
+        let perception = Box::new(bt_builder::sim::Misjudging::new(0.5, seed));
+        let mut run = SimRun::new(&setup, &tree, perception, seed).unwrap();
+        run.run_to_end(20_000);
+        run.trace_jsonl(serde_json::json!({"seed": seed}))
+    };
+    let a = trace(7);
+    let b = trace(7);
+    assert!(a.lines().count() > 100, "a real trace");
+    assert_eq!(a, b, "two runs differ");
+    assert!(
+        a.contains("\"type\":\"final\""),
+        "final poses are part of the trace"
+    );
+}
+
+#[test]
+fn misjudging_a_stained_cup_breaks_branching_only() {
+    let (setup, tree) = cafe();
+    let exp = bt_builder::sim::Experiment::from_json_str(
+        &std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/scenes/cafe/experiment.json"
+        ))
+        .unwrap(),
+    )
+    .unwrap();
+    let always = Box::new(bt_builder::sim::Misjudging::new(1.0, 1));
+    let r =
+        bt_builder::sim::run_trial(&setup, &tree, true, &exp, always, 1, 1, 20_000, false).unwrap();
+    assert_eq!(r.met, [true, true, false, true], "{r:?}");
+    let never = Box::new(bt_builder::sim::Misjudging::new(0.0, 1));
+    let r =
+        bt_builder::sim::run_trial(&setup, &tree, true, &exp, never, 1, 1, 20_000, false).unwrap();
+    assert_eq!(r.met, [true, true, true, true], "{r:?}");
+}
+
+#[test]
+fn failures_are_outcomes_with_reasons() {
+    let (setup, _) = cafe();
+    let cases = [
+        // Nothing in hand to throw away.
+        ("root { action [ThrowAway, \"cup\", \"trash_can\", \"trash_area\"] }", "condition holding(cup) does not hold"),
+        // No such object on the bucket.
+        ("root { action [PickUp, \"cup\", \"bucket\", \"bucket_area\"] }", "object not found"),
+        // Unknown to the robot.
+        ("root { action [Dance] }", "has no mapping for 'Dance'"),
+        // A second object while the hand is full.
+        (
+            "root { sequence { action [PickUp, \"cup_1\", \"table\", \"table_area\"] action [PickUp, \"cup_2\", \"table\", \"table_area\"] } }",
+            "condition hand_empty does not hold: the hand holds cup_1",
+        ),
+        // A visual check the ground truth cannot judge.
+        ("root { action [VisualCheck, \"the moon is full of cheese\"] }", "cannot judge"),
+    ];
+    for (text, reason) in cases {
+        let tree = mdsl::parse(text).unwrap();
+        let mut run = SimRun::with_truth(&setup, &tree, 1).unwrap();
+        let out = run.run_to_end(2_000);
+        assert_eq!(out.root, State::Failed, "{text}");
+        let reasons: Vec<String> = run
+            .exec_events()
+            .iter()
+            .filter_map(|e| e.reason.clone())
+            .collect();
+        assert!(
+            reasons.iter().any(|r| r.contains(reason)),
+            "{text}: {reasons:?}"
+        );
+    }
+}
+
+#[test]
+fn cups_end_where_physics_puts_them() {
+    let (setup, tree) = cafe();
+    let mut run = SimRun::with_truth(&setup, &tree, 1).unwrap();
+    run.run_to_end(20_000);
+    let w = run.world();
+    let can = w.asset("trash_can").unwrap();
+    for i in 0..w.objects.len() {
+        let p = w.object_pose(i).translation.vector;
+        assert!(w.is_inside(i, can), "{} at {p:?}", w.objects[i].name);
+        assert!(p.z < can.shape.height(), "below the rim");
+    }
+    // The coffee went into the bucket, not onto the floor.
+    assert!(
+        w.asset("bucket").unwrap().liquid > 0.19,
+        "bucket holds the coffee"
+    );
+    assert!(w.spilled < 0.01);
+}

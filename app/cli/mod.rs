@@ -6,6 +6,7 @@
 mod check;
 mod convert;
 mod load;
+mod run;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -59,6 +60,45 @@ pub enum Command {
         #[arg(long)]
         actions: Option<PathBuf>,
     },
+    /// Run a tree on the simulated robot: trials judged on the scene's criteria (the paper's experiment).
+    ///
+    /// Prints a table per trial with totals k/N. Exit status: 0 when every trial met every criterion, 1
+    /// otherwise, 2 when an input cannot be read.
+    Run {
+        /// The scene folder (environment.json, actions.json5, optional experiment.json).
+        #[arg(long)]
+        scene: PathBuf,
+        /// The tree file.
+        #[arg(long)]
+        tree: PathBuf,
+        /// Number of trials (run in parallel on all cores).
+        #[arg(long, default_value_t = 1)]
+        trials: usize,
+        /// Seed of the first trial; trial k uses seed + k - 1.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Visual checks: `truth` (simulator ground truth) or `scripted:FILE` (answers from a JSON file).
+        #[arg(long, default_value = "truth")]
+        perception: String,
+        /// Probability that an empty but stained cup is judged to contain liquid (the paper's failure).
+        #[arg(long, default_value_t = 0.0)]
+        misjudge: f64,
+        /// Write every trial's trace (JSON lines) to this file.
+        #[arg(long)]
+        trace: Option<PathBuf>,
+        /// Print the results as JSON.
+        #[arg(long)]
+        json: bool,
+        /// Tick limit per trial (a tick is 0.1 s of simulated time).
+        #[arg(long, default_value_t = 20_000)]
+        max_ticks: u64,
+        /// A robot folder (skills.json + URDF) instead of the built-in cafe_bot.
+        #[arg(long)]
+        robot: Option<PathBuf>,
+        /// Worker threads; 0 uses every core.
+        #[arg(long, default_value_t = 0)]
+        jobs: usize,
+    },
 }
 
 /// Runs the command line and returns the process exit code.
@@ -93,5 +133,30 @@ pub fn main() -> i32 {
             output,
             actions,
         }) => convert::run(&input, &to, output.as_deref(), actions.as_deref()),
+        Some(Command::Run {
+            scene,
+            tree,
+            trials,
+            seed,
+            perception,
+            misjudge,
+            trace,
+            json,
+            max_ticks,
+            robot,
+            jobs,
+        }) => run::run(&run::RunArgs {
+            scene,
+            tree,
+            trials,
+            seed,
+            perception,
+            misjudge,
+            trace,
+            json,
+            max_ticks,
+            robot,
+            jobs,
+        }),
     }
 }

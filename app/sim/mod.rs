@@ -4,14 +4,19 @@
 //! Deterministic: a fixed physics step, a fixed tick, seeded randomness and insertion-ordered bodies give
 //! the same trace and final poses on every run.
 
+mod experiment;
 mod perception;
 mod run;
 mod skills;
 mod steps;
 mod world;
 
+pub use experiment::{run_trial, table, totals, Check, Criterion, Experiment, TrialResult};
 pub use perception::{GroundTruth, Judgement, Misjudging, Perception, Question, Scripted};
-pub use run::{Deed, Outcome, Setup, SimEvent, SimRun, PHYSICS_PER_TICK, TICK_DT};
+pub use run::{
+    Deed, Outcome, Setup, SimEvent, SimRun, CAFE_BOT_SKILLS, CAFE_BOT_URDF, PHYSICS_PER_TICK,
+    TICK_DT,
+};
 pub use skills::{NamedPose, SkillError, SkillMap, Step, StepKind, StepSpec};
 pub use steps::{ActionRun, Progress, StepEvent, FIND_RANGE, GRASP_TOLERANCE};
 pub use world::{

@@ -328,6 +328,11 @@ impl SimRun {
         }
     }
 
+    /// What the run was built from.
+    pub fn setup(&self) -> &Setup {
+        &self.leaves.setup
+    }
+
     /// The world.
     pub fn world(&self) -> &World {
         &self.leaves.world
