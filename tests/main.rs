@@ -10,6 +10,7 @@ mod json_format;
 mod mdsl;
 mod render;
 mod robot;
+mod scenarios;
 mod scene;
 mod sim;
 mod verify;

@@ -6,6 +6,7 @@
 mod check;
 mod convert;
 mod load;
+mod render;
 mod run;
 
 use clap::{Parser, Subcommand};
@@ -99,6 +100,31 @@ pub enum Command {
         #[arg(long, default_value_t = 0)]
         jobs: usize,
     },
+    /// Render the simulated scene to a PNG, from the robot's head camera or an overview, optionally after
+    /// running a tree for some ticks. Works without a GPU (Mesa's lavapipe).
+    Render {
+        /// The scene folder.
+        #[arg(long)]
+        scene: PathBuf,
+        /// A tree to run before rendering.
+        #[arg(long)]
+        tree: Option<PathBuf>,
+        /// How many ticks (0.1 s each) to run the tree first.
+        #[arg(long, default_value_t = 0)]
+        ticks: u64,
+        /// Which camera: head (the robot's egocentric view) or overview.
+        #[arg(long, default_value = "overview")]
+        camera: String,
+        /// Image size, WIDTHxHEIGHT.
+        #[arg(long, default_value = "640x480")]
+        size: String,
+        /// The PNG file to write (atomically).
+        #[arg(long)]
+        out: PathBuf,
+        /// A robot folder (skills.json + URDF) instead of the built-in cafe_bot.
+        #[arg(long)]
+        robot: Option<PathBuf>,
+    },
 }
 
 /// Runs the command line and returns the process exit code.
@@ -157,6 +183,23 @@ pub fn main() -> i32 {
             max_ticks,
             robot,
             jobs,
+        }),
+        Some(Command::Render {
+            scene,
+            tree,
+            ticks,
+            camera,
+            size,
+            out,
+            robot,
+        }) => render::run(&render::RenderArgs {
+            scene,
+            tree,
+            ticks,
+            camera,
+            size,
+            out,
+            robot,
         }),
     }
 }

@@ -9,6 +9,7 @@ mod perception;
 mod run;
 mod skills;
 mod steps;
+mod view;
 mod world;
 
 pub use experiment::{run_trial, table, totals, Check, Criterion, Experiment, TrialResult};
@@ -19,6 +20,7 @@ pub use run::{
 };
 pub use skills::{NamedPose, SkillError, SkillMap, Step, StepKind, StepSpec};
 pub use steps::{ActionRun, Progress, StepEvent, FIND_RANGE, GRASP_TOLERANCE};
+pub use view::{head_camera, overview_camera, scene_of};
 pub use world::{
     from_pose, scene_pose, to_pose, AssetBody, AssetKind, BodyShape, Held, ObjectBody, RobotState,
     World, WorldError, PHYSICS_DT,

@@ -363,6 +363,31 @@ impl SimRun {
         &self.errors
     }
 
+    /// What the running action's current step is about (an object instance, an asset or a location), for
+    /// highlighting it.
+    pub fn focus(&self) -> Option<String> {
+        let run = self
+            .leaves
+            .runs
+            .values()
+            .find(|r| r.outcome == Progress::Running)?;
+        let target = run.target()?;
+        let w = &self.leaves.world;
+        if let Some(i) = run
+            .found
+            .filter(|&i| w.objects[i].type_name == target || w.objects[i].name == target)
+        {
+            return Some(w.objects[i].name.clone());
+        }
+        if let Some(h) = w.held.filter(|h| w.objects[h.object].type_name == target) {
+            return Some(w.objects[h.object].name.clone());
+        }
+        if let Some(a) = self.leaves.setup.env.assets_at(&target).first() {
+            return Some(a.to_string());
+        }
+        Some(target)
+    }
+
     /// The running actions: instance, label, current low-level step.
     pub fn running_actions(&self) -> Vec<(InstanceId, String, Option<String>)> {
         self.leaves

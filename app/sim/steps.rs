@@ -13,8 +13,8 @@ use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 
 /// How far an object may be from the camera for FIND to see it, metres.
 pub const FIND_RANGE: f64 = 2.5;
-/// How close the tool must be to an object's grasp point to close on it, metres.
-pub const GRASP_TOLERANCE: f64 = 0.04;
+/// How close the tool must be to an object's side to close on it, metres.
+pub const GRASP_TOLERANCE: f64 = 0.025;
 
 /// Where an action stands.
 #[derive(Debug, Clone, PartialEq)]
@@ -213,6 +213,13 @@ impl ActionRun {
             let step = self.steps[self.index].clone();
             self.log(world, "started", String::new());
             if let Err(reason) = self.start(&step, world, ctx) {
+                if step.params.get("optional").and_then(|v| v.as_bool()) == Some(true) {
+                    // An optional step that cannot be done is skipped (e.g. looking into an empty hand).
+                    self.log(world, "skipped", reason);
+                    self.active = None;
+                    self.index += 1;
+                    continue;
+                }
                 return self.fail(world, reason);
             }
         }
@@ -528,10 +535,12 @@ impl ActionRun {
                 let d = (world.object_center(i) - world.tool_pose().translation.vector)
                     .coords
                     .norm();
-                if d > GRASP_TOLERANCE {
+                let side = grasp_depth(world, i);
+                if d > side + GRASP_TOLERANCE {
                     return Err(format!(
-                        "nothing to grasp: {} is {d:.2} m from the hand",
-                        world.objects[i].name
+                        "nothing to grasp: {} is {:.2} m from the hand",
+                        world.objects[i].name,
+                        d - side
                     ));
                 }
                 let mut target = world.robot.q.clone();
@@ -812,7 +821,8 @@ impl ActionRun {
                 } else {
                     Vector3::x()
                 };
-                let back = if to == "pre_grasp" { 0.12 } else { 0.0 };
+                // The gripper closes on the near side of the object, not at its centre.
+                let back = grasp_depth(world, i) + if to == "pre_grasp" { 0.12 } else { 0.0 };
                 Ok(Isometry3::from_parts(
                     Translation3::from(c.coords - d * back),
                     level(yaw_of(d)),
@@ -855,6 +865,12 @@ impl ActionRun {
             named => self.named_pose(named, world, ctx),
         }
     }
+}
+
+/// How far in front of an object's centre the tool closes on it: three quarters of its half width.
+fn grasp_depth(world: &World, i: usize) -> f64 {
+    let s = world.objects[i].shape.size();
+    0.75 * s[0].min(s[1]) / 2.0
 }
 
 /// Whether object `i` is `name` or of type `name`.

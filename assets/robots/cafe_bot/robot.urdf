@@ -10,6 +10,8 @@
   <material name="glass"><color rgba="0.05 0.05 0.08 1"/></material>
   <link name="base_link">
     <visual><origin xyz="0 0 0.15" rpy="0 0 0"/><geometry><cylinder radius="0.28" length="0.26"/></geometry><material name="dark"/></visual>
+    <!-- The fixed column the torso slides on, so a lifted torso shows no gap. -->
+    <visual><origin xyz="0 0 0.55" rpy="0 0 0"/><geometry><box size="0.18 0.26 0.6"/></geometry><material name="dark"/></visual>
     <collision><origin xyz="0 0 0.15" rpy="0 0 0"/><geometry><cylinder radius="0.28" length="0.26"/></geometry></collision>
     <inertial><mass value="30"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
   </link>
