@@ -4,10 +4,24 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
+# Mesa's lavapipe: a CPU Vulkan device, so the renderer's tests run without a GPU.
+if ! ls /usr/share/vulkan/icd.d/lvp_icd*.json >/dev/null 2>&1; then
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+    apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends mesa-vulkan-drivers libvulkan1
+  else
+    echo "tests/run.sh: the rendering tests need Mesa's Vulkan drivers: sudo apt-get install -y mesa-vulkan-drivers libvulkan1" >&2
+    exit 1
+  fi
+fi
+
 # Mistreevous (npm), the reference for MDSL parsing and execution semantics.
-if ! command -v node >/dev/null 2>&1; then
-  echo "tests/run.sh: node is required (apt-get install -y nodejs npm)" >&2
-  exit 1
+if ! command -v node >/dev/null 2>&1 || ! command -v npm >/dev/null 2>&1; then
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+    apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends nodejs npm
+  else
+    echo "tests/run.sh: node and npm are required: sudo apt-get install -y nodejs npm" >&2
+    exit 1
+  fi
 fi
 if [ ! -d tests/conformance/node_modules/mistreevous ]; then
   (cd tests/conformance && npm install --no-audit --no-fund --loglevel=error)

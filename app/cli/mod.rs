@@ -145,8 +145,10 @@ pub fn main() -> i32 {
         None => {
             println!(
                 "bt-builder: the desktop app (chat, tree editor, scene editor and 3D viewport on the cafe demo)\n\
-                 is not built yet; it arrives with a later release. Until then use the subcommands:\n\
-                 \n  bt-builder check scenes/cafe/trees/clear_cups.mdsl --scene scenes/cafe\n  \
+                 is not built yet. What works today, headless:\n\
+                 \n  bt-builder run --scene scenes/cafe --tree scenes/cafe/trees/clear_cups.mdsl --trials 10\n  \
+                 bt-builder render --scene scenes/cafe --tree scenes/cafe/trees/clear_cups.mdsl --ticks 49 --camera head --out head.png\n  \
+                 bt-builder check scenes/cafe/trees/clear_cups.mdsl --scene scenes/cafe\n  \
                  bt-builder convert scenes/cafe/trees/clear_cups.mdsl --to btcpp\n\
                  \nSee `bt-builder --help`."
             );
