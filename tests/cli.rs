@@ -155,3 +155,153 @@ fn help_and_bare_invocation() {
     let o = run(&["no-such-command"]);
     assert_eq!(o.status.code(), Some(2));
 }
+
+#[test]
+fn run_prints_the_papers_table_and_exits_zero_when_every_criterion_holds() {
+    let o = run(&[
+        "run",
+        "--scene",
+        "scenes/cafe",
+        "--tree",
+        "scenes/cafe/trees/clear_cups.mdsl",
+        "--trials",
+        "3",
+    ]);
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(0), "{t}");
+    for col in [
+        "Generating a valid BT",
+        "Removing all cups",
+        "Correct branching",
+        "All cups in the trash bin",
+    ] {
+        assert!(t.contains(col), "{t}");
+    }
+    assert!(
+        t.lines()
+            .any(|l| l.starts_with("Total") && l.matches("3/3").count() == 4),
+        "{t}"
+    );
+}
+
+#[test]
+fn run_with_misjudgement_exits_one_and_writes_json_and_traces() {
+    let dir = std::env::temp_dir().join(format!("bt-cli-run-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let trace = dir.join("t.jsonl");
+    let o = run(&[
+        "run",
+        "--scene",
+        "scenes/cafe",
+        "--tree",
+        "scenes/cafe/trees/clear_cups.mdsl",
+        "--trials",
+        "2",
+        "--misjudge",
+        "1.0",
+        "--json",
+        "--trace",
+        trace.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["totals"]["Correct branching"], "0/2");
+    assert_eq!(v["totals"]["All cups in the trash bin"], "2/2");
+    let lines = std::fs::read_to_string(&trace).unwrap();
+    assert_eq!(
+        lines
+            .lines()
+            .filter(|l| l.contains("\"type\":\"header\""))
+            .count(),
+        2
+    );
+    assert!(
+        lines.contains("misjudged"),
+        "the trace says why the branch went wrong"
+    );
+}
+
+#[test]
+fn run_rejects_unknown_perception_and_bad_rates() {
+    let base = [
+        "run",
+        "--scene",
+        "scenes/cafe",
+        "--tree",
+        "scenes/cafe/trees/clear_cups.mdsl",
+    ];
+    let o = run(&[&base[..], &["--perception", "telepathy"]].concat());
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).contains("unknown perception"), "{}", text(&o));
+    let o = run(&[&base[..], &["--misjudge", "1.5"]].concat());
+    assert_eq!(o.status.code(), Some(2));
+    let script = temp("answers.json", "{\"the cup contains liquid\": [\"yes\"]}");
+    let o = run(&[
+        &base[..],
+        &["--perception", &format!("scripted:{}", script.display())],
+    ]
+    .concat());
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).contains("expected true or false"), "{}", text(&o));
+}
+
+#[test]
+fn run_with_a_script_follows_the_scripted_answers() {
+    // The script says both cups hold liquid: both get poured, which is wrong for the empty one.
+    let script = temp(
+        "both_full.json",
+        "{\"the cup contains liquid\": [true, true], \"there are no cups on the table\": [false, false, true]}",
+    );
+    let o = run(&[
+        "run",
+        "--scene",
+        "scenes/cafe",
+        "--tree",
+        "scenes/cafe/trees/clear_cups.mdsl",
+        "--json",
+        "--perception",
+        &format!("scripted:{}", script.display()),
+    ]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["totals"]["Correct branching"], "0/1", "{}", text(&o));
+    assert_eq!(v["totals"]["Removing all cups"], "1/1", "{}", text(&o));
+}
+
+#[test]
+fn render_writes_a_png_from_the_head_camera_and_the_overview() {
+    let dir = std::env::temp_dir().join(format!("bt-cli-render-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for camera in ["head", "overview"] {
+        let out = dir.join(format!("{camera}.png"));
+        let o = run(&[
+            "render",
+            "--scene",
+            "scenes/cafe",
+            "--tree",
+            "scenes/cafe/trees/clear_cups.mdsl",
+            "--ticks",
+            "30",
+            "--camera",
+            camera,
+            "--size",
+            "160x120",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+        let bytes = std::fs::read(&out).unwrap();
+        let decoder = png::Decoder::new(std::io::Cursor::new(bytes));
+        let reader = decoder.read_info().unwrap();
+        assert_eq!((reader.info().width, reader.info().height), (160, 120));
+    }
+    let o = run(&[
+        "render",
+        "--scene",
+        "scenes/cafe",
+        "--size",
+        "big",
+        "--out",
+        "/tmp/x.png",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+}
