@@ -13,6 +13,7 @@ pub mod robot;
 pub mod scene;
 pub mod sim;
 pub mod tree;
+pub mod ui;
 pub mod verify;
 
 #[cfg(not(target_arch = "wasm32"))]

@@ -305,3 +305,34 @@ fn render_writes_a_png_from_the_head_camera_and_the_overview() {
     ]);
     assert_eq!(o.status.code(), Some(2));
 }
+
+#[test]
+fn the_app_takes_a_screenshot_of_its_own_window_under_xvfb() {
+    let xvfb = Command::new("sh")
+        .args(["-c", "command -v xvfb-run"])
+        .output()
+        .unwrap();
+    assert!(
+        xvfb.status.success(),
+        "this test needs Xvfb (tests/run.sh installs it: apt-get install -y xvfb xauth)"
+    );
+    let out = std::env::temp_dir().join(format!("bt-window-{}.png", std::process::id()));
+    let o = Command::new("xvfb-run")
+        .args(["-a", "-s", "-screen 0 1920x1080x24"])
+        .arg(env!("CARGO_BIN_EXE_bt-builder"))
+        .arg("--screenshot")
+        .arg(&out)
+        .env("WGPU_BACKEND", "vulkan")
+        .current_dir(root())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let bytes = std::fs::read(&out).unwrap_or_else(|e| panic!("{e}: {}", text(&o)));
+    let reader = png::Decoder::new(std::io::Cursor::new(bytes))
+        .read_info()
+        .unwrap();
+    assert!(
+        reader.info().width >= 800 && reader.info().height >= 600,
+        "a whole window"
+    );
+}

@@ -13,4 +13,6 @@ mod robot;
 mod scenarios;
 mod scene;
 mod sim;
+mod ui_app;
+mod ui_graph;
 mod verify;

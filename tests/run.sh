@@ -14,6 +14,16 @@ if ! ls /usr/share/vulkan/icd.d/lvp_icd*.json >/dev/null 2>&1; then
   fi
 fi
 
+# Xvfb: a real X display for the whole-window screenshot test.
+if ! command -v xvfb-run >/dev/null 2>&1; then
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+    apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends xvfb xauth
+  else
+    echo "tests/run.sh: the window screenshot test needs Xvfb: sudo apt-get install -y xvfb xauth" >&2
+    exit 1
+  fi
+fi
+
 # Mistreevous (npm), the reference for MDSL parsing and execution semantics.
 if ! command -v node >/dev/null 2>&1 || ! command -v npm >/dev/null 2>&1; then
   if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then

@@ -26,6 +26,18 @@ pub struct Cli {
     /// What to do; without a subcommand the desktop app opens on the cafe demo.
     #[command(subcommand)]
     pub command: Option<Command>,
+    /// Open the app, render a few frames of the demo, save a screenshot of the whole window here, exit.
+    #[arg(long, value_name = "FILE.png")]
+    pub screenshot: Option<PathBuf>,
+    /// Open this scene folder in the app instead of the built-in cafe demo.
+    #[arg(long, value_name = "DIR")]
+    pub scene: Option<PathBuf>,
+    /// Open this tree in the app.
+    #[arg(long, value_name = "FILE")]
+    pub tree: Option<PathBuf>,
+    /// Neither restore nor write the autosaved session.
+    #[arg(long)]
+    pub no_session: bool,
 }
 
 /// The subcommands.
@@ -143,16 +155,23 @@ pub fn main() -> i32 {
     };
     match cli.command {
         None => {
-            println!(
-                "bt-builder: the desktop app (chat, tree editor, scene editor and 3D viewport on the cafe demo)\n\
-                 is not built yet. What works today, headless:\n\
-                 \n  bt-builder run --scene scenes/cafe --tree scenes/cafe/trees/clear_cups.mdsl --trials 10\n  \
-                 bt-builder render --scene scenes/cafe --tree scenes/cafe/trees/clear_cups.mdsl --ticks 49 --camera head --out head.png\n  \
-                 bt-builder check scenes/cafe/trees/clear_cups.mdsl --scene scenes/cafe\n  \
-                 bt-builder convert scenes/cafe/trees/clear_cups.mdsl --to btcpp\n\
-                 \nSee `bt-builder --help`."
-            );
-            EXIT_OK
+            let start = crate::ui::StartOptions {
+                no_session: cli.no_session || cli.screenshot.is_some(),
+                scene: cli.scene,
+                tree: cli.tree,
+                screenshot: cli.screenshot,
+            };
+            match crate::ui::run_native(start) {
+                Ok(()) => EXIT_OK,
+                Err(e) => {
+                    eprintln!(
+                        "bt-builder: cannot open a window: {e}\n\
+                         The headless commands work without a display: `bt-builder run --scene scenes/cafe \
+                         --tree scenes/cafe/trees/clear_cups.mdsl`, `bt-builder render ...`; see --help."
+                    );
+                    EXIT_UNREADABLE
+                }
+            }
         }
         Some(Command::Check { tree, scene, json }) => check::run(&tree, &scene, json),
         Some(Command::Convert {

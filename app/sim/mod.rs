@@ -20,8 +20,8 @@ pub use run::{
 };
 pub use skills::{NamedPose, SkillError, SkillMap, Step, StepKind, StepSpec};
 pub use steps::{ActionRun, Progress, StepEvent, FIND_RANGE, GRASP_TOLERANCE};
-pub use view::{head_camera, overview_camera, scene_of};
+pub use view::{head_camera, head_camera_at, overview_camera, scene_of, scene_of_snapshot};
 pub use world::{
     from_pose, scene_pose, to_pose, AssetBody, AssetKind, BodyShape, Held, ObjectBody, RobotState,
-    World, WorldError, PHYSICS_DT,
+    Snapshot, World, WorldError, PHYSICS_DT,
 };

@@ -46,8 +46,21 @@ pub trait Perception: Send {
 /// What a question is about, once its words are understood.
 #[derive(Debug, Clone, PartialEq)]
 enum Claim {
-    /// `the cup contains liquid` (negated: `the cup is empty`).
-    Liquid { object_type: String, negated: bool },
+    /// `the cup contains liquid` (negated: `the cup is empty`); `liquid` is the kind named
+    /// (`the cup contains coffee`), if any.
+    Liquid {
+        object_type: String,
+        negated: bool,
+        liquid: Option<String>,
+    },
+    /// `the cup on the table contains coffee` (negated: `the cup on the table is empty`): an object of the
+    /// type on or in the asset holds liquid (of the kind named, if any).
+    LiquidAt {
+        object_type: String,
+        asset: String,
+        negated: bool,
+        liquid: Option<String>,
+    },
     /// `there are no cups on the table` (negated: `there are cups on the table`).
     NoneOn { object_type: String, asset: String },
     /// `the cup is in the trash can` / `the cookies are on the tray`.
@@ -117,17 +130,33 @@ fn parse_claim(text: &str, types: &[String], assets: &[String]) -> Option<Claim>
         let liquid_words = [
             "liquid", "coffee", "drink", "water", "tea", "juice", "full", "filled",
         ];
-        if liquid_words.iter().any(|w| has(w)) && asset.is_none() {
+        let kind = LIQUID_KINDS.iter().find(|k| has(k)).map(|k| k.to_string());
+        let about_liquid = liquid_words.iter().any(|w| has(w));
+        if about_liquid && asset.is_none() {
             return Some(Claim::Liquid {
                 object_type: t.clone(),
                 negated: negation,
+                liquid: kind,
             });
         }
         if has("empty") && asset.is_none() {
             return Some(Claim::Liquid {
                 object_type: t.clone(),
                 negated: true,
+                liquid: None,
             });
+        }
+        let placed = has("on") || has("in") || has("inside");
+        if let Some((_, a)) = asset.filter(|_| placed && !negation) {
+            // Both where the object is and what it holds: neither part may be dropped.
+            if about_liquid || has("empty") {
+                return Some(Claim::LiquidAt {
+                    object_type: t.clone(),
+                    asset: a.clone(),
+                    negated: !about_liquid,
+                    liquid: kind.filter(|_| about_liquid),
+                });
+            }
         }
         if let Some((_, a)) = asset {
             if negation || has("cleared") || has("removed") || has("gone") {
@@ -145,6 +174,28 @@ fn parse_claim(text: &str, types: &[String], assets: &[String]) -> Option<Claim>
         }
     }
     None
+}
+
+/// Liquids a question may name; a named one must be the liquid the object holds.
+const LIQUID_KINDS: [&str; 4] = ["coffee", "tea", "water", "juice"];
+
+/// Whether object `i` holds liquid (of kind `liquid` when one is named), and what it holds, for reasons.
+fn holds_liquid(world: &World, i: usize, liquid: Option<&str>) -> (bool, String) {
+    let o = &world.objects[i];
+    let full = o.liquid > 1e-4;
+    let what = if full {
+        format!(
+            "{} holds {:.0} ml of {}",
+            o.name,
+            o.liquid * 1000.0,
+            o.liquid_kind
+        )
+    } else if o.stained {
+        format!("{} is empty (stained)", o.name)
+    } else {
+        format!("{} is empty", o.name)
+    };
+    (full && liquid.is_none_or(|k| o.liquid_kind == k), what)
 }
 
 /// Answers from the simulator's state, for the phrasings the shipped scenarios use.
@@ -184,7 +235,7 @@ impl GroundTruth {
     pub fn truth(q: &Question, world: &World) -> Judgement {
         let Some(claim) = parse_claim(&q.text, &Self::types(world), &Self::assets(world)) else {
             return Judgement::CannotJudge(format!(
-                "cannot judge \"{}\": the ground-truth evaluator understands liquid in an object, objects on or in an asset, clean assets and open/closed assets",
+                "cannot judge \"{}\": the ground-truth evaluator understands liquid in an object (held, in focus, or on or in an asset), objects on or in an asset, clean assets and open/closed assets",
                 q.text
             ));
         };
@@ -194,6 +245,7 @@ impl GroundTruth {
             Claim::Liquid {
                 object_type,
                 negated,
+                liquid,
             } => {
                 let subject = q
                     .focus
@@ -209,24 +261,49 @@ impl GroundTruth {
                         "no {object_type} in hand or in focus to look at"
                     ));
                 };
-                let o = &world.objects[i];
-                let full = o.liquid > 1e-4;
-                let what = if full {
-                    format!(
-                        "{} holds {:.0} ml of {}",
-                        o.name,
-                        o.liquid * 1000.0,
-                        o.liquid_kind
-                    )
-                } else if o.stained {
-                    format!("{} is empty (stained)", o.name)
-                } else {
-                    format!("{} is empty", o.name)
-                };
+                let (full, what) = holds_liquid(world, i, liquid.as_deref());
                 if full != negated {
                     Judgement::Yes(what)
                 } else {
                     Judgement::No(what)
+                }
+            }
+            Claim::LiquidAt {
+                object_type,
+                asset,
+                negated,
+                liquid,
+            } => {
+                let Some(a) = world.asset(&asset) else {
+                    return Judgement::CannotJudge(format!("there is no {asset} in the scene"));
+                };
+                let there: Vec<usize> = (0..world.objects.len())
+                    .filter(|&i| {
+                        matches_type(i, &object_type)
+                            && match a.kind {
+                                AssetKind::Container => world.is_inside(i, a),
+                                AssetKind::Surface => world.is_on(i, a),
+                            }
+                    })
+                    .collect();
+                if there.is_empty() {
+                    return Judgement::No(format!("no {object_type} at the {asset}"));
+                }
+                let seen: Vec<(bool, String)> = there
+                    .iter()
+                    .map(|&i| holds_liquid(world, i, liquid.as_deref()))
+                    .collect();
+                let why = format!(
+                    "{} at the {asset}",
+                    seen.iter()
+                        .map(|(_, w)| w.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                );
+                if seen.iter().any(|(full, _)| *full != negated) {
+                    Judgement::Yes(why)
+                } else {
+                    Judgement::No(why)
                 }
             }
             Claim::NoneOn { object_type, asset } | Claim::At { object_type, asset }

@@ -756,7 +756,8 @@ impl ActionRun {
         })
     }
 
-    /// A world point for LOOK: an object, an asset, or a location (its first asset).
+    /// A world point for LOOK: an object, an asset, `held` (the object in hand), or a location (its first
+    /// asset).
     fn point_of(
         &self,
         name: &str,
@@ -771,6 +772,13 @@ impl ActionRun {
         }
         if let Some(a) = world.asset(name) {
             return Ok(a.top_center());
+        }
+        if name == "held" {
+            // The mapping's word for the object in hand (PickUp and VisualCheck look into the hand).
+            return match world.held {
+                Some(h) => Ok(world.object_center(h.object)),
+                None => Err("nothing in hand to look at".into()),
+            };
         }
         if ctx.env.location(name).is_some() {
             if let Some(a) = ctx.env.assets_at(name).first().and_then(|a| world.asset(a)) {

@@ -1,7 +1,7 @@
 //! What the world looks like: the simulated world turned into the renderer's primitives, and the cameras
 //! it is seen from (the robot's head camera, an overview).
 
-use super::world::{AssetBody, AssetKind, BodyShape, ObjectBody, World};
+use super::world::{AssetBody, AssetKind, BodyShape, ObjectBody, Snapshot, World};
 use crate::render::{Camera, Primitive, RenderScene, Shape};
 use crate::robot::Shape as LinkShape;
 use nalgebra::{Isometry3, Point3, Vector3};
@@ -254,16 +254,40 @@ fn link_shape(s: &LinkShape) -> Shape {
 /// `highlight` names an object or asset (instance, type or asset name) to outline, such as the current
 /// action's target.
 pub fn scene_of(world: &World, highlight: Option<&str>) -> RenderScene {
+    scene_of_snapshot(world, &world.snapshot(), highlight)
+}
+
+/// The world as it was at `snap` (a moment recorded earlier in the same run), for timelines: the static
+/// parts (shapes, names, the robot model) come from `world`, everything that moves from the snapshot.
+pub fn scene_of_snapshot(world: &World, snap: &Snapshot, highlight: Option<&str>) -> RenderScene {
     let mut out = RenderScene::new().with_floor(12.0, 0.5, [0.78, 0.74, 0.68]);
-    for a in &world.assets {
-        asset_primitives(a, highlight == Some(a.name.as_str()), &mut out);
+    for (i, a) in world.assets.iter().enumerate() {
+        let mut a = a.clone();
+        if let Some(s) = snap.assets.get(i) {
+            (a.liquid, a.dirt, a.open) = *s;
+        }
+        asset_primitives(&a, highlight == Some(a.name.as_str()), &mut out);
     }
     for (i, o) in world.objects.iter().enumerate() {
         let lit = highlight.is_some_and(|h| h == o.name || h == o.type_name);
-        object_primitives(o, &world.object_pose(i), lit, &mut out);
+        let mut o = o.clone();
+        let pose = match snap.objects.get(i) {
+            Some((pose, liquid, kind)) => {
+                o.liquid = *liquid;
+                o.liquid_kind = kind.clone();
+                *pose
+            }
+            None => world.object_pose(i),
+        };
+        object_primitives(&o, &pose, lit, &mut out);
     }
-    let poses = world.robot.link_poses();
-    for (link, pose) in world.robot.model.links.iter().zip(&poses) {
+    let mut robot = world.robot.clone();
+    robot.base = snap.base;
+    if snap.q.len() == robot.q.len() {
+        robot.q = snap.q.clone();
+    }
+    let poses = robot.link_poses();
+    for (link, pose) in robot.model.links.iter().zip(&poses) {
         for v in &link.visuals {
             let p = pose * v.origin;
             out.push(
@@ -274,6 +298,17 @@ pub fn scene_of(world: &World, highlight: Option<&str>) -> RenderScene {
         }
     }
     out
+}
+
+/// The head camera as it was at `snap`.
+pub fn head_camera_at(world: &World, snap: &Snapshot) -> Camera {
+    let mut robot = world.robot.clone();
+    robot.base = snap.base;
+    if snap.q.len() == robot.q.len() {
+        robot.q = snap.q.clone();
+    }
+    let pose = robot.link_poses()[world.camera_link];
+    Camera::from_pose(&f32s(&pose)).with_fovy_degrees(60.0)
 }
 
 /// The robot's head camera (+X of the camera link forward), 60 degrees vertical field of view.

@@ -161,6 +161,22 @@ pub struct Held {
     pub offset: Isometry3<f64>,
 }
 
+/// Everything about the world that changes during a run, small enough to keep one per tick for a
+/// timeline: object poses and liquid, asset state, the robot's base and joints.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Snapshot {
+    /// Simulated seconds.
+    pub time: f64,
+    /// Per object: pose, litres of liquid, kind of liquid.
+    pub objects: Vec<(Isometry3<f64>, f64, String)>,
+    /// Per asset: liquid, dirt, open.
+    pub assets: Vec<(f64, f64, bool)>,
+    /// Robot base x, y, heading.
+    pub base: [f64; 3],
+    /// Robot joint positions.
+    pub q: Vec<f64>,
+}
+
 /// The whole simulated world.
 pub struct World {
     /// The physics.
@@ -507,6 +523,29 @@ impl World {
             world.attach(idx);
         }
         Ok(world)
+    }
+
+    /// What changes during a run, for timelines and replays (see [`Snapshot`]).
+    pub fn snapshot(&self) -> Snapshot {
+        Snapshot {
+            time: self.time,
+            objects: (0..self.objects.len())
+                .map(|i| {
+                    (
+                        self.object_pose(i),
+                        self.objects[i].liquid,
+                        self.objects[i].liquid_kind.clone(),
+                    )
+                })
+                .collect(),
+            assets: self
+                .assets
+                .iter()
+                .map(|a| (a.liquid, a.dirt, a.open))
+                .collect(),
+            base: self.robot.base,
+            q: self.robot.q.clone(),
+        }
     }
 
     /// The index of the object named `name`.

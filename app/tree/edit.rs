@@ -55,6 +55,22 @@ impl Editor {
         self.tree = tree;
     }
 
+    /// Copies source positions from `from` (the same tree re-parsed from text) onto the current tree, node
+    /// by node in pre-order, without touching ids or history. Does nothing unless the structures match.
+    pub fn refresh_spans(&mut self, from: &Tree) {
+        if !from.same_structure(&self.tree) {
+            return;
+        }
+        let ours = self.tree.all_preorder();
+        let theirs = from.all_preorder();
+        for (a, b) in ours.iter().zip(&theirs) {
+            let span = from.get(*b).and_then(|n| n.span);
+            if let Some(n) = self.tree.get_mut(*a) {
+                n.span = span;
+            }
+        }
+    }
+
     /// Whether there is something to undo.
     pub fn can_undo(&self) -> bool {
         !self.undo.is_empty()

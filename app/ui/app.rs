@@ -1,0 +1,986 @@
+//! The app shell: one window with the 3D viewport, the tree graph, the MDSL text, the scene, the chat
+//! and the run timeline. Data flows one way: files -> document -> run -> frames -> views; views send
+//! edits back through the document's undoable editor.
+
+use super::document::Document;
+use super::graph::{GraphAction, GraphEditor, GraphInput};
+use super::highlight::{layout, Mark};
+use super::run_state::{PerceptionKind, RunState};
+use super::viewport::{self, Orbit};
+use crate::exec::State;
+use crate::render::RenderScene;
+use crate::scene::{Scene, Severity};
+use crate::sim::{head_camera_at, scene_of_snapshot, Setup};
+use crate::tree::NodeId;
+use std::collections::HashSet;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+/// The built-in cafe demo, embedded so the app opens on it anywhere (the files in `scenes/cafe`).
+pub mod demo {
+    /// The cafe environment.
+    pub const ENVIRONMENT: &str = include_str!("../../scenes/cafe/environment.json");
+    /// The cafe's action definitions.
+    pub const ACTIONS: &str = include_str!("../../scenes/cafe/actions.json5");
+    /// The paper's tree.
+    pub const TREE: &str = include_str!("../../scenes/cafe/trees/clear_cups.mdsl");
+}
+
+/// How the app was asked to start.
+#[derive(Debug, Clone, Default)]
+pub struct StartOptions {
+    /// A scene folder to open instead of the demo.
+    pub scene: Option<PathBuf>,
+    /// A tree file to open.
+    pub tree: Option<PathBuf>,
+    /// Take a screenshot of the whole window after a few frames, save it here, and exit.
+    pub screenshot: Option<PathBuf>,
+    /// Do not restore or write the autosaved session (tests, screenshots).
+    pub no_session: bool,
+}
+
+/// Which tab the left column shows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum LeftTab {
+    Chat,
+    Scene,
+}
+
+/// The whole app.
+pub struct BtApp {
+    doc: Document,
+    setup: Option<Setup>,
+    run: Option<RunState>,
+    run_error: Option<String>,
+    graph: GraphEditor,
+    breakpoints: HashSet<NodeId>,
+    orbit: Orbit,
+    has_gpu: bool,
+    left: LeftTab,
+    status: String,
+    scene_json: String,
+    scene_json_error: Option<String>,
+    seed: u64,
+    misjudge: f64,
+    speed: f32,
+    start: StartOptions,
+    frames_drawn: u64,
+    screenshot_requested: bool,
+    last_autosave: f64,
+    autosaved_text: String,
+    chat_input: String,
+}
+
+fn demo_scene() -> Scene {
+    let mut s = Scene::from_strs("cafe", demo::ENVIRONMENT, demo::ACTIONS)
+        .expect("the built-in demo scene is valid");
+    s.trees.push(crate::scene::TreeFile {
+        name: "clear_cups".into(),
+        text: demo::TREE.into(),
+    });
+    s
+}
+
+impl BtApp {
+    /// Builds the app from eframe's creation context (installs the 3D viewport's GPU objects).
+    pub fn new(cc: &eframe::CreationContext<'_>, start: StartOptions) -> BtApp {
+        let has_gpu = match cc.wgpu_render_state.as_ref() {
+            Some(rs) => {
+                viewport::install(rs);
+                true
+            }
+            None => false,
+        };
+        Self::with_gpu(has_gpu, start)
+    }
+
+    /// Builds the app state; `has_gpu` says whether the viewport's GPU objects were installed.
+    pub fn with_gpu(has_gpu: bool, start: StartOptions) -> BtApp {
+        let restored = if start.no_session || start.scene.is_some() || start.tree.is_some() {
+            None
+        } else {
+            super::session::load()
+        };
+        let mut status = String::from("Ready: the cafe demo. Press Play to run the tree.");
+        let scene_dir = start
+            .scene
+            .clone()
+            .or_else(|| restored.as_ref().and_then(|s| s.scene_dir.clone()));
+        let scene = match &scene_dir {
+            Some(dir) => match load_scene(dir) {
+                Ok(s) => s,
+                Err(e) => {
+                    status = format!(
+                        "Could not open {}: {e}. Showing the cafe demo.",
+                        dir.display()
+                    );
+                    demo_scene()
+                }
+            },
+            None => demo_scene(),
+        };
+        let mut tree_text = restored.as_ref().and_then(|s| s.tree_text.clone());
+        let mut tree_path = restored.as_ref().and_then(|s| s.tree_path.clone());
+        if let Some(p) = &start.tree {
+            match std::fs::read_to_string(p) {
+                Ok(t) => {
+                    tree_text = Some(t);
+                    tree_path = Some(p.clone());
+                }
+                Err(e) => status = format!("Could not read {}: {e}", p.display()),
+            }
+        }
+        let mut doc = Document::new(scene, scene_dir, tree_text);
+        doc.tree_path = tree_path;
+        if restored.is_some() {
+            status = "Restored the last session.".into();
+        }
+        let scene_json = doc.scene.environment.to_json_string();
+        let mut app = BtApp {
+            doc,
+            setup: None,
+            run: None,
+            run_error: None,
+            graph: GraphEditor::new(),
+            breakpoints: HashSet::new(),
+            orbit: Orbit::default(),
+            has_gpu,
+            left: LeftTab::Chat,
+            status,
+            scene_json,
+            scene_json_error: None,
+            seed: restored.as_ref().map(|s| s.seed).unwrap_or(1),
+            misjudge: restored.as_ref().map(|s| s.misjudge).unwrap_or(0.0),
+            speed: restored.as_ref().map(|s| s.speed).unwrap_or(4.0),
+            start,
+            frames_drawn: 0,
+            screenshot_requested: false,
+            last_autosave: 0.0,
+            autosaved_text: String::new(),
+            chat_input: String::new(),
+        };
+        app.rebuild_world();
+        app
+    }
+
+    /// The document (for tests).
+    pub fn document(&self) -> &Document {
+        &self.doc
+    }
+
+    /// The run (for tests).
+    pub fn run_state(&self) -> Option<&RunState> {
+        self.run.as_ref()
+    }
+
+    /// Rebuilds the simulated world and a fresh run of the current tree.
+    fn rebuild_world(&mut self) {
+        self.setup = match Setup::with_cafe_bot(
+            self.doc.scene.environment.clone(),
+            self.doc.scene.actions.clone(),
+        ) {
+            Ok(s) => Some(s),
+            Err(e) => {
+                self.run_error = Some(e);
+                None
+            }
+        };
+        self.reset_run();
+    }
+
+    fn reset_run(&mut self) {
+        let Some(setup) = &self.setup else {
+            self.run = None;
+            return;
+        };
+        let perception = if self.misjudge > 0.0 {
+            PerceptionKind::Misjudging(self.misjudge)
+        } else {
+            PerceptionKind::Truth
+        };
+        match RunState::new(setup, self.doc.tree(), self.seed, perception) {
+            Ok(mut r) => {
+                r.speed = self.speed;
+                self.run = Some(r);
+                self.run_error = None;
+            }
+            Err(e) => {
+                self.run = None;
+                self.run_error = Some(e);
+            }
+        }
+    }
+
+    fn apply_graph_actions(&mut self, actions: Vec<GraphAction>) {
+        let mut changed = false;
+        for a in actions {
+            let before = self.doc.tree().clone();
+            let r = match a {
+                GraphAction::Select(_) => Ok(()),
+                GraphAction::Insert {
+                    parent,
+                    index,
+                    kind,
+                } => self.doc.editor.insert(parent, index, kind).map(|_| ()),
+                GraphAction::Delete(n) => self.doc.editor.delete(n),
+                GraphAction::Move {
+                    node,
+                    parent,
+                    index,
+                } => self.doc.editor.move_node(node, parent, index),
+                GraphAction::Wrap { node, kind } => self.doc.editor.wrap(node, kind).map(|_| ()),
+                GraphAction::Unwrap(n) => self.doc.editor.unwrap(n).map(|_| ()),
+                GraphAction::ChangeKind { node, kind } => self.doc.editor.change_kind(node, kind),
+                GraphAction::ToggleBreakpoint(n) => {
+                    if !self.breakpoints.remove(&n) {
+                        self.breakpoints.insert(n);
+                    }
+                    Ok(())
+                }
+            };
+            match r {
+                Ok(()) => {
+                    if self.doc.tree() != &before {
+                        self.doc.previous = Some(before);
+                        changed = true;
+                    }
+                }
+                Err(e) => self.status = format!("Edit refused: {e}"),
+            }
+        }
+        if changed {
+            self.doc.tree_changed();
+            self.reset_run();
+        }
+    }
+
+    fn toolbar(&mut self, ui: &mut egui::Ui) {
+        ui.horizontal_wrapped(|ui| {
+            ui.menu_button("File", |ui| {
+                #[cfg(not(target_arch = "wasm32"))]
+                {
+                    if ui.button("Open scene folder…").clicked() {
+                        ui.close();
+                        if let Some(dir) = rfd::FileDialog::new().pick_folder() {
+                            self.open_scene(dir);
+                        }
+                    }
+                    if ui.button("Open tree…").clicked() {
+                        ui.close();
+                        if let Some(p) = rfd::FileDialog::new()
+                            .add_filter("trees", &["mdsl", "json", "xml"])
+                            .pick_file()
+                        {
+                            self.open_tree(p);
+                        }
+                    }
+                    if ui.button("Save tree").clicked() {
+                        ui.close();
+                        self.save_tree(false);
+                    }
+                    if ui.button("Save tree as…").clicked() {
+                        ui.close();
+                        self.save_tree(true);
+                    }
+                }
+                if ui.button("Open the cafe demo").clicked() {
+                    ui.close();
+                    self.doc = Document::new(demo_scene(), None, None);
+                    self.scene_json = self.doc.scene.environment.to_json_string();
+                    self.rebuild_world();
+                }
+            });
+            ui.menu_button("Edit", |ui| {
+                if ui
+                    .add_enabled(self.doc.editor.can_undo(), egui::Button::new("Undo"))
+                    .clicked()
+                {
+                    self.doc.undo();
+                    self.reset_run();
+                    ui.close();
+                }
+                if ui
+                    .add_enabled(self.doc.editor.can_redo(), egui::Button::new("Redo"))
+                    .clicked()
+                {
+                    self.doc.redo();
+                    self.reset_run();
+                    ui.close();
+                }
+            });
+            ui.separator();
+            let playing = self.run.as_ref().is_some_and(|r| r.playing);
+            if ui
+                .button(if playing { "⏸ Pause" } else { "▶ Play" })
+                .clicked()
+            {
+                if let Some(r) = &mut self.run {
+                    if r.finished() {
+                        self.reset_run();
+                    }
+                }
+                if let Some(r) = &mut self.run {
+                    r.playing = !playing;
+                    r.paused_because = None;
+                }
+            }
+            if ui
+                .button("Step")
+                .on_hover_text("One tick of the tree (0.1 s)")
+                .clicked()
+            {
+                if let Some(r) = &mut self.run {
+                    r.playing = false;
+                    r.step_tick();
+                }
+            }
+            if ui
+                .button("Step low-level")
+                .on_hover_text("Run until the robot's low-level step changes")
+                .clicked()
+            {
+                if let Some(r) = &mut self.run {
+                    r.playing = false;
+                    r.step_low_level(&self.breakpoints);
+                }
+            }
+            if ui.button("⟲ Reset").clicked() {
+                self.reset_run();
+            }
+            ui.label("Speed");
+            if ui
+                .add(
+                    egui::Slider::new(&mut self.speed, 0.25..=64.0)
+                        .logarithmic(true)
+                        .suffix("×"),
+                )
+                .changed()
+            {
+                if let Some(r) = &mut self.run {
+                    r.speed = self.speed;
+                }
+            }
+            ui.label("Seed");
+            if ui.add(egui::DragValue::new(&mut self.seed)).changed() {
+                self.reset_run();
+            }
+            ui.label("Perception");
+            let before = self.misjudge;
+            egui::ComboBox::from_id_salt("perception")
+                .selected_text(if self.misjudge > 0.0 {
+                    format!("truth, misjudge {:.0}%", self.misjudge * 100.0)
+                } else {
+                    "ground truth".into()
+                })
+                .show_ui(ui, |ui| {
+                    ui.selectable_value(&mut self.misjudge, 0.0, "ground truth");
+                    ui.selectable_value(
+                        &mut self.misjudge,
+                        0.2,
+                        "truth, misjudge stained cups 20%",
+                    );
+                    ui.selectable_value(
+                        &mut self.misjudge,
+                        1.0,
+                        "truth, always misjudge stained cups",
+                    );
+                    ui.add_enabled(false, egui::Button::new("VLM (not built yet)"));
+                });
+            if self.misjudge != before {
+                self.reset_run();
+            }
+        });
+    }
+
+    #[cfg(not(target_arch = "wasm32"))]
+    fn open_scene(&mut self, dir: PathBuf) {
+        match load_scene(&dir) {
+            Ok(scene) => {
+                self.doc = Document::new(scene, Some(dir.clone()), None);
+                self.scene_json = self.doc.scene.environment.to_json_string();
+                self.status = format!("Opened scene {}", dir.display());
+                self.rebuild_world();
+            }
+            Err(e) => self.status = format!("Could not open {}: {e}", dir.display()),
+        }
+    }
+
+    #[cfg(not(target_arch = "wasm32"))]
+    fn open_tree(&mut self, p: PathBuf) {
+        match std::fs::read_to_string(&p) {
+            Ok(text) => {
+                let name = p.file_name().and_then(|n| n.to_str());
+                let fmt = crate::format::Format::detect(name, &text);
+                let parsed = match fmt {
+                    crate::format::Format::Mdsl => crate::format::mdsl::parse(&text),
+                    crate::format::Format::Json => crate::format::json::import(&text),
+                    crate::format::Format::BtCpp => crate::format::btcpp::import(&text),
+                };
+                match parsed {
+                    Ok(t) => {
+                        self.doc.previous = Some(self.doc.tree().clone());
+                        self.doc.editor.replace("open tree", t);
+                        self.doc.tree_changed();
+                        self.doc.tree_path = Some(p.clone());
+                        self.doc.mark_saved();
+                        self.status = format!("Opened {}", p.display());
+                        self.reset_run();
+                    }
+                    Err(e) => {
+                        self.status = format!("{}:{e} (the current tree is unchanged)", p.display())
+                    }
+                }
+            }
+            Err(e) => self.status = format!("Could not read {}: {e}", p.display()),
+        }
+    }
+
+    #[cfg(not(target_arch = "wasm32"))]
+    fn save_tree(&mut self, ask: bool) {
+        let path = match (&self.doc.tree_path, ask) {
+            (Some(p), false) => Some(p.clone()),
+            _ => rfd::FileDialog::new()
+                .add_filter("MDSL", &["mdsl"])
+                .set_file_name("tree.mdsl")
+                .save_file(),
+        };
+        if let Some(p) = path {
+            match crate::scene::write_atomic(&p, self.doc.text.as_bytes()) {
+                Ok(()) => {
+                    self.doc.tree_path = Some(p.clone());
+                    self.doc.mark_saved();
+                    self.status = format!("Saved {}", p.display());
+                }
+                Err(e) => self.status = format!("Could not save {}: {e}", p.display()),
+            }
+        }
+    }
+
+    fn left_panel(&mut self, ui: &mut egui::Ui) {
+        ui.horizontal(|ui| {
+            ui.selectable_value(&mut self.left, LeftTab::Chat, "Chat");
+            ui.selectable_value(&mut self.left, LeftTab::Scene, "Scene");
+        });
+        ui.separator();
+        match self.left {
+            LeftTab::Chat => {
+                ui.heading("Chat with the planner");
+                ui.label(
+                    "The VLM planner is not built yet: this panel will send your instruction, the scene's \
+                     environment and the pre-prompt to GPT-4o or any OpenAI-compatible server, and compile \
+                     its answer into a tree. Until then, edit the tree in the graph or the text.",
+                );
+                ui.add_enabled(
+                    false,
+                    egui::TextEdit::multiline(&mut self.chat_input)
+                        .hint_text("Instruction (not available yet)"),
+                );
+                ui.add_enabled(false, egui::Button::new("Send"));
+            }
+            LeftTab::Scene => self.scene_panel(ui),
+        }
+    }
+
+    fn scene_panel(&mut self, ui: &mut egui::Ui) {
+        egui::ScrollArea::vertical().show(ui, |ui| {
+            let env = &self.doc.scene.environment;
+            egui::CollapsingHeader::new(format!("Locations ({})", env.location_names().len()))
+                .default_open(true)
+                .show(ui, |ui| {
+                    for name in env.location_names() {
+                        let l = env.location(name);
+                        let p = l
+                            .and_then(|l| l.position)
+                            .map(|p| format!("({:.2}, {:.2}, {:.2})", p[0], p[1], p[2]))
+                            .unwrap_or_else(|| "no position".into());
+                        ui.label(format!("{name}  {p}  → {}", env.assets_at(name).join(", ")));
+                    }
+                });
+            egui::CollapsingHeader::new(format!("Objects ({})", env.object_names().len())).show(
+                ui,
+                |ui| {
+                    for name in env.object_names() {
+                        ui.label(name);
+                    }
+                    for name in env.instance_names() {
+                        ui.label(format!(
+                            "  {name}: {}",
+                            env.instance_type(name).unwrap_or("?")
+                        ));
+                    }
+                },
+            );
+            egui::CollapsingHeader::new(format!("Assets ({})", env.asset_names().len())).show(
+                ui,
+                |ui| {
+                    for name in env.asset_names() {
+                        let rel: Vec<String> = env
+                            .relations_of(name)
+                            .iter()
+                            .map(|r| r.object.clone())
+                            .collect();
+                        ui.label(format!("{name}: {}", rel.join(", ")));
+                    }
+                },
+            );
+            ui.separator();
+            for f in &self.doc.scene_findings {
+                let c = if f.severity == Severity::Error {
+                    egui::Color32::from_rgb(0xe5, 0x48, 0x48)
+                } else {
+                    egui::Color32::from_rgb(0xe0, 0xa0, 0x20)
+                };
+                ui.colored_label(c, format!("{}: {}", f.path, f.message));
+            }
+            ui.horizontal(|ui| {
+                ui.label("Environment JSON");
+                if ui.button("Apply").clicked() {
+                    self.apply_scene_json();
+                }
+                if ui.button("Revert").clicked() {
+                    self.scene_json = self.doc.scene.environment.to_json_string();
+                    self.scene_json_error = None;
+                }
+            });
+            if let Some(e) = &self.scene_json_error {
+                ui.colored_label(egui::Color32::from_rgb(0xe5, 0x48, 0x48), e);
+            }
+            egui::ScrollArea::both()
+                .id_salt("scene_json")
+                .max_height(360.0)
+                .show(ui, |ui| {
+                    ui.add(
+                        egui::TextEdit::multiline(&mut self.scene_json)
+                            .id_salt("scene_json_text")
+                            .code_editor()
+                            .desired_width(f32::INFINITY),
+                    );
+                });
+        });
+    }
+
+    /// Applies the raw environment JSON: a file that does not parse, or whose validation has errors, is
+    /// refused with the reason and the old environment stays.
+    pub fn apply_scene_json(&mut self) {
+        match crate::scene::Environment::from_json_str(&self.scene_json) {
+            Ok(env) => {
+                let errors: Vec<String> = crate::scene::validate(&env)
+                    .into_iter()
+                    .filter(|f| f.severity == Severity::Error)
+                    .map(|f| format!("{}: {}", f.path, f.message))
+                    .collect();
+                if !errors.is_empty() {
+                    self.scene_json_error = Some(format!("Not applied: {}", errors.join("; ")));
+                    return;
+                }
+                if let Err(e) = Setup::with_cafe_bot(env.clone(), self.doc.scene.actions.clone())
+                    .and_then(|s| {
+                        crate::sim::World::build(&s.env, s.robot.clone(), &s.skills)
+                            .map(|_| ())
+                            .map_err(|e| e.0)
+                    })
+                {
+                    self.scene_json_error =
+                        Some(format!("Not applied: the simulator cannot build it: {e}"));
+                    return;
+                }
+                self.doc.scene.environment = env;
+                self.doc.recheck();
+                self.scene_json_error = None;
+                self.status = "Scene updated; the world was rebuilt.".into();
+                self.rebuild_world();
+            }
+            Err(e) => self.scene_json_error = Some(format!("Not applied: {e}")),
+        }
+    }
+
+    /// Why the last scene edit was refused, if it was.
+    pub fn scene_error(&self) -> Option<&str> {
+        self.scene_json_error.as_deref()
+    }
+
+    /// The scene JSON buffer (for tests).
+    pub fn scene_json_mut(&mut self) -> &mut String {
+        &mut self.scene_json
+    }
+
+    fn text_panel(&mut self, ui: &mut egui::Ui) {
+        ui.horizontal(|ui| {
+            ui.heading("Tree (MDSL)");
+            if self.doc.is_dirty() {
+                ui.label("● unsaved");
+            }
+        });
+        if let Some(e) = &self.doc.text_error {
+            ui.colored_label(
+                egui::Color32::from_rgb(0xe5, 0x48, 0x48),
+                format!(
+                    "{}:{}: {} — the graph shows the last valid tree",
+                    e.line, e.col, e.message
+                ),
+            );
+        }
+        let mut marks: Vec<Mark> = self
+            .doc
+            .findings
+            .iter()
+            .filter(|f| f.line > 0)
+            .map(|f| Mark {
+                line: f.line,
+                col: f.col.max(1),
+                error: f.severity == Severity::Error,
+            })
+            .collect();
+        if let Some(e) = &self.doc.text_error {
+            marks.push(Mark {
+                line: e.line,
+                col: e.col,
+                error: true,
+            });
+        }
+        let dark = ui.visuals().dark_mode;
+        let font = egui::TextStyle::Monospace.resolve(ui.style());
+        let mut layouter = |ui: &egui::Ui, buf: &dyn egui::TextBuffer, wrap: f32| {
+            let mut job = layout(buf.as_str(), &marks, dark, font.clone());
+            job.wrap.max_width = wrap;
+            ui.fonts_mut(|f| f.layout_job(job))
+        };
+        let findings_height = (self.doc.findings.len().min(6) as f32) * 18.0 + 8.0;
+        egui::ScrollArea::vertical()
+            .id_salt("text")
+            .max_height((ui.available_height() - findings_height).max(80.0))
+            .show(ui, |ui| {
+                let r = ui.add(
+                    egui::TextEdit::multiline(&mut self.doc.text)
+                        .id_salt("mdsl")
+                        .code_editor()
+                        .desired_width(f32::INFINITY)
+                        .desired_rows(24)
+                        .layouter(&mut layouter),
+                );
+                if r.changed() {
+                    let before = self.doc.tree().clone();
+                    self.doc.text_changed();
+                    if self.doc.tree() != &before {
+                        self.reset_run();
+                    }
+                }
+            });
+        for f in &self.doc.findings {
+            let c = if f.severity == Severity::Error {
+                egui::Color32::from_rgb(0xe5, 0x48, 0x48)
+            } else {
+                egui::Color32::from_rgb(0xe0, 0xa0, 0x20)
+            };
+            ui.colored_label(c, format!("{}:{} {}", f.line, f.col, f.message));
+        }
+    }
+
+    fn timeline(&mut self, ui: &mut egui::Ui) {
+        let Some(r) = &mut self.run else {
+            ui.colored_label(
+                egui::Color32::from_rgb(0xe5, 0x48, 0x48),
+                self.run_error.clone().unwrap_or_else(|| "No run.".into()),
+            );
+            return;
+        };
+        let n = r.frames.len();
+        ui.horizontal(|ui| {
+            let root = r.root();
+            ui.label(format!(
+                "Tick {} / {} · {:.1} s simulated · tree {}",
+                r.shown().tick,
+                r.frames.last().map(|f| f.tick).unwrap_or(0),
+                r.shown().snapshot.time,
+                root.as_str()
+            ));
+            if let Some(why) = &r.paused_because {
+                ui.label(format!("· paused: {why}"));
+            }
+            if !r.is_live() && ui.button("Back to live").clicked() {
+                r.cursor = n - 1;
+            }
+        });
+        let mut cursor = r.cursor;
+        ui.spacing_mut().slider_width = ui.available_width() - 60.0;
+        if ui
+            .add(egui::Slider::new(&mut cursor, 0..=n.saturating_sub(1)).show_value(false))
+            .changed()
+        {
+            r.playing = false;
+            r.cursor = cursor;
+        }
+        if let Some(step) = &r.shown().step {
+            ui.label(format!("Now: {step}"));
+        }
+        let shown_tick = r.shown().tick;
+        egui::ScrollArea::vertical()
+            .id_salt("events")
+            .stick_to_bottom(true)
+            .show(ui, |ui| {
+                for e in r
+                    .run
+                    .sim_events()
+                    .iter()
+                    .filter(|e| e.tick <= shown_tick && (e.what != "started"))
+                    .rev()
+                    .take(200)
+                    .collect::<Vec<_>>()
+                    .into_iter()
+                    .rev()
+                {
+                    let failed = e.what == "failed";
+                    let text = format!(
+                        "{:>5} {:6.1}s  {}  {}  {}  {}",
+                        e.tick, e.time, e.action, e.step, e.what, e.detail
+                    );
+                    if failed {
+                        ui.colored_label(egui::Color32::from_rgb(0xe5, 0x48, 0x48), text);
+                    } else {
+                        ui.monospace(text);
+                    }
+                }
+            });
+    }
+
+    fn viewport(&mut self, ui: &mut egui::Ui) {
+        let rect = ui.available_rect_before_wrap();
+        let response = ui.allocate_rect(rect, egui::Sense::click_and_drag());
+        let pan =
+            response.dragged_by(egui::PointerButton::Secondary) || ui.input(|i| i.modifiers.shift);
+        let scroll = if response.hovered() {
+            ui.input(|i| i.smooth_scroll_delta.y)
+        } else {
+            0.0
+        };
+        if response.dragged() || scroll != 0.0 {
+            self.orbit.interact(response.drag_delta(), pan, scroll);
+        }
+        let Some(r) = &self.run else {
+            ui.painter().text(
+                rect.center(),
+                egui::Align2::CENTER_CENTER,
+                self.run_error.clone().unwrap_or_default(),
+                egui::FontId::proportional(14.0),
+                egui::Color32::LIGHT_RED,
+            );
+            return;
+        };
+        let frame = r.shown();
+        let world = r.run.world();
+        let scene: Arc<RenderScene> = Arc::new(scene_of_snapshot(
+            world,
+            &frame.snapshot,
+            frame.focus.as_deref(),
+        ));
+        viewport::paint(
+            ui,
+            rect,
+            1,
+            scene.clone(),
+            self.orbit.camera(),
+            self.has_gpu,
+        );
+        // The head camera inset, bottom right.
+        let w = (rect.width() * 0.3).clamp(120.0, 360.0);
+        let inset = egui::Rect::from_min_size(
+            rect.right_bottom() - egui::vec2(w + 8.0, w * 0.75 + 8.0),
+            egui::vec2(w, w * 0.75),
+        );
+        viewport::paint(
+            ui,
+            inset,
+            2,
+            scene,
+            head_camera_at(world, &frame.snapshot),
+            self.has_gpu,
+        );
+        ui.painter().rect_stroke(
+            inset,
+            2.0,
+            egui::Stroke::new(1.5, egui::Color32::WHITE),
+            egui::StrokeKind::Outside,
+        );
+        ui.painter().text(
+            inset.left_top() + egui::vec2(4.0, 2.0),
+            egui::Align2::LEFT_TOP,
+            "head camera",
+            egui::FontId::proportional(12.0),
+            egui::Color32::WHITE,
+        );
+        if let Some(f) = &frame.focus {
+            ui.painter().text(
+                rect.left_top() + egui::vec2(8.0, 6.0),
+                egui::Align2::LEFT_TOP,
+                format!("target: {f}"),
+                egui::FontId::proportional(13.0),
+                egui::Color32::from_rgb(0xff, 0xa5, 0x20),
+            );
+        }
+    }
+
+    fn graph_panel(&mut self, ui: &mut egui::Ui) {
+        let states: Vec<Option<State>> = self
+            .run
+            .as_ref()
+            .map(|r| r.shown().states.clone())
+            .unwrap_or_default();
+        let state_of = |id: NodeId| states.get(id.0 as usize).copied().flatten();
+        let changed = self.doc.changed_nodes();
+        let findings = self.doc.findings_by_node();
+        let names: Vec<String> = self
+            .doc
+            .scene
+            .actions
+            .names()
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        let input = GraphInput {
+            tree: self.doc.tree(),
+            states: &state_of,
+            changed: &changed,
+            breakpoints: &self.breakpoints,
+            findings: &findings,
+            names: &names,
+        };
+        let actions = self.graph.show(ui, &input);
+        self.apply_graph_actions(actions);
+    }
+
+    fn autosave(&mut self, now: f64) {
+        if self.start.no_session
+            || now - self.last_autosave < 2.0
+            || self.autosaved_text == self.doc.text
+        {
+            return;
+        }
+        self.last_autosave = now;
+        let s = super::session::Session {
+            scene_dir: self.doc.scene_dir.clone(),
+            tree_text: Some(self.doc.text.clone()),
+            tree_path: self.doc.tree_path.clone(),
+            recent: Vec::new(),
+            seed: self.seed,
+            speed: self.speed,
+            misjudge: self.misjudge,
+        };
+        match super::session::save(&s) {
+            Ok(()) => self.autosaved_text = self.doc.text.clone(),
+            Err(e) => self.status = format!("Autosave failed: {e}"),
+        }
+    }
+
+    fn handle_dropped_files(&mut self, ctx: &egui::Context) {
+        let dropped = ctx.input(|i| i.raw.dropped_files.clone());
+        #[cfg(not(target_arch = "wasm32"))]
+        for f in dropped {
+            let p = f.path().to_path_buf();
+            if p.is_dir() {
+                self.open_scene(p);
+            } else {
+                self.open_tree(p);
+            }
+        }
+        #[cfg(target_arch = "wasm32")]
+        let _ = dropped;
+    }
+
+    fn screenshot(&mut self, ctx: &egui::Context) {
+        let Some(path) = self.start.screenshot.clone() else {
+            return;
+        };
+        if self.frames_drawn == 20 && !self.screenshot_requested {
+            self.screenshot_requested = true;
+            ctx.send_viewport_cmd(egui::ViewportCommand::Screenshot(egui::UserData::default()));
+        }
+        let shot = ctx.input(|i| {
+            i.events.iter().find_map(|e| match e {
+                egui::Event::Screenshot { image, .. } => Some(image.clone()),
+                _ => None,
+            })
+        });
+        if let Some(image) = shot {
+            let [w, h] = image.size;
+            let rgba: Vec<u8> = image.pixels.iter().flat_map(|c| c.to_array()).collect();
+            #[cfg(not(target_arch = "wasm32"))]
+            match crate::render::write_png(&path, w as u32, h as u32, &rgba) {
+                Ok(()) => println!("wrote {} ({w}x{h})", path.display()),
+                Err(e) => eprintln!("{}: {e}", path.display()),
+            }
+            let _ = (&path, rgba);
+            ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+        }
+        ctx.request_repaint();
+    }
+}
+
+fn load_scene(dir: &std::path::Path) -> Result<Scene, String> {
+    #[cfg(not(target_arch = "wasm32"))]
+    {
+        Scene::load_dir(dir).map_err(|e| e.to_string())
+    }
+    #[cfg(target_arch = "wasm32")]
+    {
+        Err(format!(
+            "{}: opening folders needs the native app",
+            dir.display()
+        ))
+    }
+}
+
+impl eframe::App for BtApp {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        let ctx = ui.ctx().clone();
+        self.frames_drawn += 1;
+        let dt = ctx.input(|i| i.stable_dt).min(0.1) as f64;
+        let now = ctx.input(|i| i.time);
+        if ctx.input_mut(|i| i.consume_key(egui::Modifiers::COMMAND, egui::Key::Z)) {
+            self.doc.undo();
+            self.reset_run();
+        }
+        if ctx.input_mut(|i| {
+            i.consume_key(
+                egui::Modifiers::COMMAND | egui::Modifiers::SHIFT,
+                egui::Key::Z,
+            )
+        }) {
+            self.doc.redo();
+            self.reset_run();
+        }
+        self.handle_dropped_files(&ctx);
+        if let Some(r) = &mut self.run {
+            r.advance(dt, &self.breakpoints);
+            if r.playing {
+                ctx.request_repaint();
+            }
+        }
+        egui::Panel::top("toolbar").show(ui, |ui| self.toolbar(ui));
+        egui::Panel::bottom("status").show(ui, |ui| {
+            ui.horizontal(|ui| {
+                ui.label(&self.status);
+            });
+        });
+        egui::Panel::bottom("timeline")
+            .resizable(true)
+            .default_size(170.0)
+            .show(ui, |ui| self.timeline(ui));
+        egui::Panel::left("left")
+            .resizable(true)
+            .default_size(330.0)
+            .show(ui, |ui| self.left_panel(ui));
+        egui::Panel::right("text")
+            .resizable(true)
+            .default_size(420.0)
+            .show(ui, |ui| self.text_panel(ui));
+        egui::CentralPanel::default().show(ui, |ui| {
+            egui::Panel::bottom("graph")
+                .resizable(true)
+                .default_size(ui.available_height() * 0.5)
+                .show(ui, |ui| self.graph_panel(ui));
+            egui::CentralPanel::default().show(ui, |ui| self.viewport(ui));
+        });
+        self.autosave(now);
+        self.screenshot(&ctx);
+    }
+}

@@ -1,0 +1,186 @@
+//! The document being edited: a scene and a tree, kept in step between the graph and the text.
+//!
+//! The tree lives in an undoable [`Editor`]; the MDSL text is a view of it. A text edit that parses
+//! replaces the tree as one undoable step; one that does not keeps the last good tree and shows the error
+//! with its line and column. Graph edits go through the editor and re-print the text. Findings of the
+//! verifier are recomputed after every change.
+
+use crate::format::mdsl;
+use crate::format::ParseError;
+use crate::scene::{validate, Scene, SceneFinding};
+use crate::tree::{Editor, NodeId, Tree};
+use crate::verify::{verify, Finding};
+use std::collections::{HashMap, HashSet};
+use std::path::PathBuf;
+
+/// A scene plus a tree, with history and findings.
+pub struct Document {
+    /// The scene (environment, actions, shipped trees).
+    pub scene: Scene,
+    /// Where the scene was loaded from, if from disk.
+    pub scene_dir: Option<PathBuf>,
+    /// The tree and its undo history.
+    pub editor: Editor,
+    /// Where the tree was loaded from or saved to.
+    pub tree_path: Option<PathBuf>,
+    /// The MDSL text shown in the text editor.
+    pub text: String,
+    /// The text's parse error, when the text does not parse (the tree keeps its last good version).
+    pub text_error: Option<ParseError>,
+    /// Verifier findings for the current tree.
+    pub findings: Vec<Finding>,
+    /// Scene validation findings.
+    pub scene_findings: Vec<SceneFinding>,
+    /// The tree as it was at the last save (or load), to tell whether there are unsaved changes.
+    saved_text: String,
+    /// The previous version of the tree, to show what changed (the paper's red dashed lines).
+    pub previous: Option<Tree>,
+}
+
+impl Document {
+    /// A document over `scene`, with the tree from `tree_text` (or its first shipped tree).
+    pub fn new(scene: Scene, scene_dir: Option<PathBuf>, tree_text: Option<String>) -> Document {
+        let text = tree_text
+            .or_else(|| scene.trees.first().map(|t| t.text.clone()))
+            .unwrap_or_else(|| {
+                "root {\n    sequence {\n        wait [100]\n    }\n}\n".to_string()
+            });
+        let (tree, error) = match mdsl::parse(&text) {
+            Ok(t) => (t, None),
+            Err(e) => (mdsl::parse("root { wait }").expect("valid"), Some(e)),
+        };
+        let mut doc = Document {
+            scene,
+            scene_dir,
+            editor: Editor::new(tree),
+            tree_path: None,
+            text: text.clone(),
+            text_error: error,
+            findings: Vec::new(),
+            scene_findings: Vec::new(),
+            saved_text: text,
+            previous: None,
+        };
+        doc.recheck();
+        doc
+    }
+
+    /// The current tree.
+    pub fn tree(&self) -> &Tree {
+        self.editor.tree()
+    }
+
+    /// Whether the tree differs from what was last saved or loaded.
+    pub fn is_dirty(&self) -> bool {
+        self.text != self.saved_text
+    }
+
+    /// Marks the current text as saved.
+    pub fn mark_saved(&mut self) {
+        self.saved_text = self.text.clone();
+    }
+
+    /// Re-verifies the tree and re-validates the scene.
+    pub fn recheck(&mut self) {
+        self.findings = verify(
+            self.editor.tree(),
+            &self.scene.actions,
+            &self.scene.environment,
+        );
+        self.scene_findings = validate(&self.scene.environment);
+    }
+
+    /// After a tree change through the editor: re-print the text, re-verify.
+    pub fn tree_changed(&mut self) {
+        self.text = mdsl::print(self.editor.tree());
+        // Keep positions right for findings: re-parse the printed text so spans match what is shown.
+        if let Ok(t) = mdsl::parse(&self.text) {
+            self.editor.refresh_spans(&t);
+        }
+        self.text_error = None;
+        self.recheck();
+    }
+
+    /// After the user typed in the text editor: parse, and on success replace the tree (undoable).
+    pub fn text_changed(&mut self) {
+        match mdsl::parse(&self.text) {
+            Ok(t) => {
+                if !t.same_structure(self.editor.tree()) {
+                    self.previous = Some(self.editor.tree().clone());
+                    self.editor.replace("edit text", t);
+                } else {
+                    self.editor.refresh_spans(&t);
+                }
+                self.text_error = None;
+                self.recheck();
+            }
+            Err(e) => self.text_error = Some(e),
+        }
+    }
+
+    /// Undo the last tree change.
+    pub fn undo(&mut self) -> bool {
+        let ok = self.editor.undo();
+        if ok {
+            self.tree_changed();
+        }
+        ok
+    }
+
+    /// Redo the last undone change.
+    pub fn redo(&mut self) -> bool {
+        let ok = self.editor.redo();
+        if ok {
+            self.tree_changed();
+        }
+        ok
+    }
+
+    /// Findings by node, for the graph's marks.
+    pub fn findings_by_node(&self) -> HashMap<NodeId, String> {
+        let mut out: HashMap<NodeId, String> = HashMap::new();
+        for f in &self.findings {
+            if let Some(n) = f.node {
+                out.entry(n)
+                    .and_modify(|s| {
+                        s.push('\n');
+                        s.push_str(&f.message);
+                    })
+                    .or_insert_with(|| f.message.clone());
+            }
+        }
+        out
+    }
+
+    /// Nodes that differ from the previous version (new nodes and nodes whose own content changed).
+    pub fn changed_nodes(&self) -> HashSet<NodeId> {
+        let Some(prev) = &self.previous else {
+            return HashSet::new();
+        };
+        changed_between(prev, self.editor.tree())
+    }
+}
+
+/// Nodes of `new` with no structurally equal node at the same path in `old`.
+pub fn changed_between(old: &Tree, new: &Tree) -> HashSet<NodeId> {
+    let mut out = HashSet::new();
+    fn walk(old: &Tree, o: Option<NodeId>, new: &Tree, n: NodeId, out: &mut HashSet<NodeId>) {
+        let same_here = o.is_some_and(|o| {
+            let (a, b) = (old.node(o), new.node(n));
+            a.kind.same_value(&b.kind)
+                && a.attrs.same_value(&b.attrs)
+                && a.children.len() == b.children.len()
+        });
+        if !same_here {
+            out.insert(n);
+        }
+        let oc: Vec<NodeId> = o.map(|o| old.children(o).to_vec()).unwrap_or_default();
+        for (i, &c) in new.children(n).iter().enumerate() {
+            walk(old, oc.get(i).copied(), new, c, out);
+        }
+    }
+    for (i, &r) in new.roots().iter().enumerate() {
+        walk(old, old.roots().get(i).copied(), new, r, &mut out);
+    }
+    out
+}

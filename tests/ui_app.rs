@@ -1,0 +1,136 @@
+//! The real app driven headless with egui_kittest: panels, stepping, text edits, scene edits.
+
+use bt_builder::exec::State;
+use bt_builder::ui::{BtApp, StartOptions};
+use egui_kittest::kittest::Queryable;
+use egui_kittest::Harness;
+
+fn app() -> Harness<'static, BtApp> {
+    Harness::builder()
+        .with_size([1600.0, 960.0])
+        .renderer(egui_kittest::wgpu::WgpuTestRenderer::new())
+        .build_eframe(|cc| {
+            BtApp::new(
+                cc,
+                StartOptions {
+                    no_session: true,
+                    ..Default::default()
+                },
+            )
+        })
+}
+
+#[test]
+fn the_window_has_every_panel_on_the_cafe_demo() {
+    let mut h = app();
+    h.run_steps(3);
+    for label in [
+        "Chat",
+        "Scene",
+        "Tree (MDSL)",
+        "▶ Play",
+        "Step",
+        "Step low-level",
+        "⟲ Reset",
+        "File",
+        "Edit",
+    ] {
+        h.get_by_label(label);
+    }
+    h.get_by_label_contains("Tick 0");
+    let doc = h.state().document();
+    assert_eq!(doc.scene.name, "cafe");
+    assert!(doc.text.contains("PourIntoBucket"));
+    assert!(
+        doc.findings.is_empty(),
+        "the demo tree verifies clean: {:?}",
+        doc.findings
+    );
+}
+
+#[test]
+fn step_changes_node_states() {
+    let mut h = app();
+    h.run_steps(2);
+    let before = h.state().run_state().unwrap().frames.len();
+    h.get_by_label("Step").click();
+    h.run_steps(2);
+    let run = h.state().run_state().unwrap();
+    assert_eq!(run.frames.len(), before + 1, "one tick");
+    let root = h.state().document().tree().main_root().unwrap();
+    assert_eq!(run.shown().states[root.0 as usize], Some(State::Running));
+    h.get_by_label_contains("Tick 1");
+    // Step low-level runs until the robot's step changes.
+    h.get_by_label("Step low-level").click();
+    h.run_steps(2);
+    assert!(h.state().run_state().unwrap().frames.len() > before + 1);
+}
+
+#[test]
+fn editing_the_text_changes_the_graphs_tree() {
+    let mut h = app();
+    h.run_steps(2);
+    let text = h.state().document().text.clone();
+    let nodes_before = h.state().document().tree().len();
+    let editor = h.get_by_value(&text);
+    editor.focus();
+    h.run_steps(1);
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::A);
+    h.run_steps(1);
+    h.get_by_value(&text).type_text("root {\n    sequence {\n        action [PickUp, \"cup\", \"table\", \"table_area\"]\n    }\n}\n");
+    h.run_steps(2);
+    let doc = h.state().document();
+    assert_eq!(
+        doc.tree().len(),
+        3,
+        "root, sequence, action (was {nodes_before})"
+    );
+    assert!(doc.text_error.is_none());
+    // A text that does not parse keeps the last good tree and reports line and column.
+    let now = doc.text.clone();
+    h.get_by_value(&now).type_text("}}}");
+    h.run_steps(2);
+    let doc = h.state().document();
+    assert_eq!(doc.tree().len(), 3, "the tree stays");
+    let e = doc.text_error.as_ref().expect("an error");
+    assert!(e.line >= 1 && e.col >= 1);
+    h.get_by_label_contains("the graph shows the last valid tree");
+}
+
+#[test]
+fn the_scene_editor_rejects_an_invalid_edit_and_keeps_the_old_value() {
+    let mut h = app();
+    h.run_steps(2);
+    h.get_by_label("Scene").click();
+    h.run_steps(2);
+    let before = h.state().document().scene.environment.clone();
+    // A relation naming an asset that does not exist.
+    let mut v: serde_json::Value =
+        serde_json::from_str(&h.state().document().scene.environment.to_json_string()).unwrap();
+    v["location_asset_relations"]["trash_area"] = serde_json::json!(["dumpster"]);
+    let bad = serde_json::to_string_pretty(&v).unwrap();
+    *h.state_mut().scene_json_mut() = bad;
+    h.run_steps(1);
+    h.get_by_label("Apply").click();
+    h.run_steps(2);
+    assert_eq!(
+        h.state().document().scene.environment,
+        before,
+        "the old environment stays"
+    );
+    assert!(
+        h.state()
+            .scene_error()
+            .is_some_and(|e| e.contains("dumpster")),
+        "{:?}",
+        h.state().scene_error()
+    );
+    h.get_by_label_contains("Not applied");
+    // Malformed JSON is refused with its line and column.
+    *h.state_mut().scene_json_mut() = "{ \"semantic_map_locations\": [".into();
+    h.run_steps(1);
+    h.get_by_label("Apply").click();
+    h.run_steps(2);
+    h.get_by_label_contains("Not applied");
+    assert_eq!(h.state().document().scene.environment, before);
+}

@@ -1,0 +1,562 @@
+//! The graph editor widget driven through egui_kittest: layout, clicking, dragging, the context menu and
+//! state colours. Graph nodes carry no AccessKit nodes, so the pointer is driven at the screen rectangles
+//! the editor reports (`GraphEditor::node_rect`) and the results are read from the returned actions.
+
+use bt_builder::exec::State;
+use bt_builder::tree::{Arg, Call, Count, Editor, Node, NodeId, NodeKind, Tree};
+use bt_builder::ui::graph::{
+    drop_target, state_color, tidy_layout, GraphAction, GraphEditor, GraphInput, FAILED, IDLE,
+    RUNNING, SUCCEEDED,
+};
+use egui::{Event, Modifiers, PointerButton, Pos2, Rect, Vec2};
+use egui_kittest::kittest::Queryable;
+use egui_kittest::Harness;
+use std::collections::{HashMap, HashSet};
+
+/// The ids of the sample tree's nodes.
+#[derive(Debug, Clone, Copy)]
+struct Ids {
+    root: NodeId,
+    seq: NodeId,
+    pick: NodeId,
+    holding: NodeId,
+    retry: NodeId,
+    place: NodeId,
+}
+
+/// root { sequence { action PickUp "cup"; condition IsHolding "cup"; retry [3] { action Place "cup" 2 } } }
+fn sample() -> (Tree, Ids) {
+    let mut t = Tree::new();
+    let root = t.alloc(Node::new(NodeKind::Root { name: None }));
+    t.add_root(root);
+    let seq = t.alloc(Node::new(NodeKind::Sequence));
+    t.attach(root, seq);
+    let pick = t.alloc(Node::new(NodeKind::Action(Call::new(
+        "PickUp",
+        vec![Arg::Str("cup".into())],
+    ))));
+    t.attach(seq, pick);
+    let holding = t.alloc(Node::new(NodeKind::Condition(Call::new(
+        "IsHolding",
+        vec![Arg::Str("cup".into())],
+    ))));
+    t.attach(seq, holding);
+    let retry = t.alloc(Node::new(NodeKind::Retry {
+        attempts: Count::Exactly(3),
+    }));
+    t.attach(seq, retry);
+    let place = t.alloc(Node::new(NodeKind::Action(Call::new(
+        "Place",
+        vec![Arg::Str("cup".into()), Arg::Number(2.0)],
+    ))));
+    t.attach(retry, place);
+    (
+        t,
+        Ids {
+            root,
+            seq,
+            pick,
+            holding,
+            retry,
+            place,
+        },
+    )
+}
+
+/// What the harness closure owns: the tree, the widget, its inputs and every action it returned.
+struct Fixture {
+    tree: Tree,
+    editor: GraphEditor,
+    states: HashMap<NodeId, State>,
+    changed: HashSet<NodeId>,
+    breakpoints: HashSet<NodeId>,
+    findings: HashMap<NodeId, String>,
+    names: Vec<String>,
+    actions: Vec<GraphAction>,
+}
+
+impl Fixture {
+    fn new(tree: Tree) -> Self {
+        Fixture {
+            tree,
+            editor: GraphEditor::new(),
+            states: HashMap::new(),
+            changed: HashSet::new(),
+            breakpoints: HashSet::new(),
+            findings: HashMap::new(),
+            names: vec!["Grasp".into(), "MoveTo".into()],
+            actions: Vec::new(),
+        }
+    }
+
+    fn rect(&self, id: NodeId) -> Rect {
+        self.editor.node_rect(id).expect("node is laid out")
+    }
+}
+
+fn harness(fixture: Fixture) -> Harness<'static, Fixture> {
+    let mut h = Harness::builder()
+        .with_size(Vec2::new(900.0, 560.0))
+        .build_ui_state(
+            |ui, f: &mut Fixture| {
+                let states = &f.states;
+                let state_of = |id: NodeId| states.get(&id).copied();
+                let input = GraphInput {
+                    tree: &f.tree,
+                    states: &state_of,
+                    changed: &f.changed,
+                    breakpoints: &f.breakpoints,
+                    findings: &f.findings,
+                    names: &f.names,
+                };
+                let out = f.editor.show(ui, &input);
+                f.actions.extend(out);
+            },
+            fixture,
+        );
+    // The graph view asks for a repaint every frame, so never `run()`: step a fixed number of frames.
+    h.run_steps(4);
+    h.state_mut().actions.clear();
+    h
+}
+
+fn press(h: &Harness<'_, Fixture>, pos: Pos2, button: PointerButton, pressed: bool) {
+    h.event(Event::PointerButton {
+        pos,
+        button,
+        pressed,
+        modifiers: Modifiers::NONE,
+    });
+}
+
+/// Presses at `from`, moves there in a few steps and releases at `to`.
+fn drag(h: &mut Harness<'_, Fixture>, from: Pos2, to: Pos2) {
+    h.hover_at(from);
+    h.run_steps(1);
+    h.drag_at(from);
+    h.run_steps(1);
+    for i in 1..=5 {
+        h.hover_at(from + (to - from) * (i as f32 / 5.0));
+        h.run_steps(1);
+    }
+    h.drop_at(to);
+    h.run_steps(2);
+}
+
+/// Writes the current frame to `$BT_UI_GRAPH_PNG_DIR/<name>.png` when that variable is set (for looking
+/// at the widget; nothing is compared).
+fn save_png(h: &mut Harness<'_, Fixture>, name: &str) {
+    if let Ok(dir) = std::env::var("BT_UI_GRAPH_PNG_DIR") {
+        let img = h.render().expect("wgpu render");
+        img.save(std::path::Path::new(&dir).join(format!("{name}.png")))
+            .expect("write png");
+    }
+}
+
+fn moves(f: &Fixture) -> Vec<GraphAction> {
+    f.actions
+        .iter()
+        .filter(|a| matches!(a, GraphAction::Move { .. }))
+        .cloned()
+        .collect()
+}
+
+#[test]
+fn tidy_layout_keeps_child_order_and_puts_parents_above() {
+    let (tree, ids) = sample();
+    let rects = tidy_layout(&tree, |_| Vec2::new(80.0, 30.0));
+    let seq_kids = [ids.pick, ids.holding, ids.retry];
+    for w in seq_kids.windows(2) {
+        assert!(
+            rects[&w[0]].right() < rects[&w[1]].left(),
+            "children overlap or are out of order"
+        );
+    }
+    for (parent, child) in [
+        (ids.root, ids.seq),
+        (ids.seq, ids.pick),
+        (ids.retry, ids.place),
+    ] {
+        assert!(rects[&parent].bottom() < rects[&child].top());
+    }
+    // A parent is centred over its first and last child.
+    let mid = (rects[&ids.pick].center().x + rects[&ids.retry].center().x) / 2.0;
+    assert!((rects[&ids.seq].center().x - mid).abs() < 0.5);
+    // A lone child sits straight under its parent.
+    assert!((rects[&ids.retry].center().x - rects[&ids.place].center().x).abs() < 0.5);
+}
+
+#[test]
+fn tidy_layout_puts_the_main_root_first() {
+    let mut t = Tree::new();
+    let named = t.alloc(Node::new(NodeKind::Root {
+        name: Some("Sub".into()),
+    }));
+    t.add_root(named);
+    let w = t.alloc(Node::new(NodeKind::Wait {
+        duration: Count::Exactly(5),
+    }));
+    t.attach(named, w);
+    let main = t.alloc(Node::new(NodeKind::Root { name: None }));
+    t.add_root(main);
+    let b = t.alloc(Node::new(NodeKind::Branch {
+        reference: "Sub".into(),
+    }));
+    t.attach(main, b);
+    let rects = tidy_layout(&t, |_| Vec2::new(60.0, 24.0));
+    assert!(rects[&main].right() < rects[&named].left());
+    assert_eq!(rects[&main].top(), rects[&named].top());
+}
+
+#[test]
+fn the_widget_lays_out_in_child_order_with_parents_above() {
+    let (tree, ids) = sample();
+    let h = harness(Fixture::new(tree));
+    let f = h.state();
+    let r = |id| f.rect(id);
+    assert!(r(ids.pick).right() < r(ids.holding).left());
+    assert!(r(ids.holding).right() < r(ids.retry).left());
+    assert!(r(ids.root).bottom() < r(ids.seq).top());
+    assert!(r(ids.seq).bottom() < r(ids.pick).top());
+    assert!(r(ids.retry).bottom() < r(ids.place).top());
+    // The first frame fits the tree into the view.
+    let screen = Rect::from_min_size(Pos2::ZERO, Vec2::new(900.0, 560.0));
+    for id in [ids.root, ids.pick, ids.retry, ids.place] {
+        assert!(screen.contains_rect(r(id)), "{id} is outside the view");
+    }
+    // Wider text makes a wider box: "IsHolding" with its argument is wider than "retry [3]".
+    assert!(r(ids.holding).width() > r(ids.retry).width());
+}
+
+#[test]
+fn clicking_a_node_selects_it() {
+    let (tree, ids) = sample();
+    let mut h = harness(Fixture::new(tree));
+    let c = h.state().rect(ids.holding).center();
+    h.hover_at(c);
+    press(&h, c, PointerButton::Primary, true);
+    press(&h, c, PointerButton::Primary, false);
+    h.run_steps(2);
+    assert_eq!(h.state().actions, vec![GraphAction::Select(ids.holding)]);
+    assert_eq!(h.state().editor.selected(), Some(ids.holding));
+
+    // Clicking empty canvas clears the selection without an action.
+    h.state_mut().actions.clear();
+    let empty = Pos2::new(20.0, 540.0);
+    assert_eq!(h.state().editor.node_at(empty), None);
+    h.hover_at(empty);
+    press(&h, empty, PointerButton::Primary, true);
+    press(&h, empty, PointerButton::Primary, false);
+    h.run_steps(2);
+    assert!(h.state().actions.is_empty());
+    assert_eq!(h.state().editor.selected(), None);
+}
+
+#[test]
+fn dragging_the_second_child_left_of_the_first_moves_it_to_index_0() {
+    let (tree, ids) = sample();
+    let mut h = harness(Fixture::new(tree));
+    let from = h.state().rect(ids.holding).center();
+    let first = h.state().rect(ids.pick);
+    let to = Pos2::new(first.left() + 4.0, first.center().y);
+    if std::env::var("BT_UI_GRAPH_PNG_DIR").is_ok() {
+        // Stop half-way through a second drag to look at the drop feedback; release where it started.
+        h.hover_at(from);
+        h.drag_at(from);
+        h.run_steps(2);
+        for i in 1..=5 {
+            h.hover_at(from + (to - from) * (i as f32 / 5.0));
+            h.run_steps(1);
+        }
+        save_png(&mut h, "dragging");
+        h.hover_at(from);
+        h.run_steps(1);
+        h.drop_at(from);
+        h.run_steps(2);
+        assert!(moves(h.state()).is_empty());
+    }
+    drag(&mut h, from, to);
+    assert_eq!(
+        moves(h.state()),
+        vec![GraphAction::Move {
+            node: ids.holding,
+            parent: ids.seq,
+            index: 0
+        }]
+    );
+    // The action is what Editor::move_node expects: applying it swaps the two children.
+    let mut ed = Editor::new(h.state().tree.clone());
+    ed.move_node(ids.holding, ids.seq, 0).unwrap();
+    assert_eq!(
+        ed.tree().children(ids.seq),
+        &[ids.holding, ids.pick, ids.retry]
+    );
+
+    // Once the app applies it, the layout follows the new order.
+    h.state_mut().tree = ed.tree().clone();
+    h.run_steps(2);
+    let f = h.state();
+    assert!(f.rect(ids.holding).right() < f.rect(ids.pick).left());
+}
+
+#[test]
+fn dragging_right_of_the_last_child_and_onto_a_composite() {
+    let (tree, ids) = sample();
+    let mut h = harness(Fixture::new(tree));
+    // Right half of the last child: after it (index 3 in before-the-move counting).
+    let from = h.state().rect(ids.pick).center();
+    let last = h.state().rect(ids.retry);
+    drag(&mut h, from, Pos2::new(last.right() - 3.0, last.center().y));
+    assert_eq!(
+        moves(h.state()),
+        vec![GraphAction::Move {
+            node: ids.pick,
+            parent: ids.seq,
+            index: 3
+        }]
+    );
+
+    // Onto the sequence itself: the node from under the retry becomes its last child.
+    h.state_mut().actions.clear();
+    let from = h.state().rect(ids.place).center();
+    let to = h.state().rect(ids.seq).center();
+    drag(&mut h, from, to);
+    assert_eq!(
+        moves(h.state()),
+        vec![GraphAction::Move {
+            node: ids.place,
+            parent: ids.seq,
+            index: 3
+        }]
+    );
+}
+
+#[test]
+fn a_drop_on_empty_canvas_snaps_back() {
+    let (tree, ids) = sample();
+    let mut h = harness(Fixture::new(tree));
+    let before = h.state().rect(ids.holding);
+    drag(&mut h, before.center(), Pos2::new(30.0, 530.0));
+    assert!(moves(h.state()).is_empty());
+    h.run_steps(2);
+    let after = h.state().rect(ids.holding);
+    assert!((after.center() - before.center()).length() < 0.5);
+}
+
+#[test]
+fn dragging_empty_canvas_pans_and_the_view_is_not_refit() {
+    let (tree, ids) = sample();
+    let mut h = harness(Fixture::new(tree));
+    let before = h.state().rect(ids.seq).center();
+    drag(&mut h, Pos2::new(30.0, 530.0), Pos2::new(90.0, 500.0));
+    h.run_steps(3);
+    let after = h.state().rect(ids.seq).center();
+    let d = after - before;
+    assert!(
+        (d - Vec2::new(60.0, -30.0)).length() < 2.0,
+        "moved by {d:?}"
+    );
+    assert!(h.state().actions.is_empty());
+
+    // fit() recentres once.
+    h.state_mut().editor.fit();
+    h.run_steps(2);
+    let refit = h.state().rect(ids.seq).center();
+    assert!((refit - before).length() < 1.0);
+}
+
+#[test]
+fn right_click_delete_yields_delete() {
+    let (tree, ids) = sample();
+    let mut h = harness(Fixture::new(tree));
+    let c = h.state().rect(ids.holding).center();
+    h.hover_at(c);
+    press(&h, c, PointerButton::Secondary, true);
+    press(&h, c, PointerButton::Secondary, false);
+    h.run_steps(3);
+    assert!(h.query_by_label("Set breakpoint").is_some());
+    assert!(h.query_by_label_contains("Wrap in").is_some());
+    // A leaf cannot take children, so it offers no "Add ..." entries.
+    assert!(h.query_by_label_contains("Add action").is_none());
+    save_png(&mut h, "menu");
+    h.get_by_label("Delete").click();
+    h.run_steps(3);
+    let f = h.state();
+    assert!(f.actions.contains(&GraphAction::Delete(ids.holding)));
+    assert_eq!(f.actions.first(), Some(&GraphAction::Select(ids.holding)));
+    assert!(h.query_by_label("Delete").is_none(), "the menu closes");
+}
+
+#[test]
+fn context_menu_adds_an_action_from_the_scene_names() {
+    let (tree, ids) = sample();
+    let mut h = harness(Fixture::new(tree));
+    let c = h.state().rect(ids.seq).center();
+    h.hover_at(c);
+    press(&h, c, PointerButton::Secondary, true);
+    press(&h, c, PointerButton::Secondary, false);
+    h.run_steps(3);
+    // The main root cannot be deleted, the sequence can; its menu has the "Add" submenus.
+    h.get_by_label_contains("Add action").hover();
+    h.run_steps(3);
+    save_png(&mut h, "submenu");
+    h.get_by_label("MoveTo").click();
+    h.run_steps(3);
+    assert!(h.state().actions.contains(&GraphAction::Insert {
+        parent: ids.seq,
+        index: 3,
+        kind: NodeKind::Action(Call::new("MoveTo", vec![])),
+    }));
+}
+
+#[test]
+fn context_menu_wraps_changes_kind_and_toggles_breakpoints() {
+    let (tree, ids) = sample();
+    let mut h = harness(Fixture::new(tree));
+    let open_menu = |h: &mut Harness<'_, Fixture>, id: NodeId| {
+        let c = h.state().rect(id).center();
+        h.hover_at(c);
+        press(h, c, PointerButton::Secondary, true);
+        press(h, c, PointerButton::Secondary, false);
+        h.run_steps(3);
+    };
+    open_menu(&mut h, ids.pick);
+    h.get_by_label_contains("Wrap in").hover();
+    h.run_steps(3);
+    h.get_by_label("flip").click();
+    h.run_steps(3);
+    assert!(h.state().actions.contains(&GraphAction::Wrap {
+        node: ids.pick,
+        kind: NodeKind::Flip
+    }));
+
+    open_menu(&mut h, ids.seq);
+    h.get_by_label_contains("Change kind").hover();
+    h.run_steps(3);
+    h.get_by_label("selector").click();
+    h.run_steps(3);
+    assert!(h.state().actions.contains(&GraphAction::ChangeKind {
+        node: ids.seq,
+        kind: NodeKind::Selector
+    }));
+
+    open_menu(&mut h, ids.retry);
+    assert!(h.query_by_label("Unwrap").is_some());
+    h.get_by_label("Set breakpoint").click();
+    h.run_steps(3);
+    assert!(h
+        .state()
+        .actions
+        .contains(&GraphAction::ToggleBreakpoint(ids.retry)));
+
+    // The main root offers neither delete nor wrap.
+    open_menu(&mut h, ids.root);
+    assert!(h.query_by_label("Delete").is_none());
+    assert!(h.query_by_label_contains("Wrap in").is_none());
+}
+
+#[test]
+fn drop_targets_follow_the_shape_rules() {
+    let (tree, ids) = sample();
+    let rects = tidy_layout(&tree, |_| Vec2::new(80.0, 30.0));
+    let at = |id: NodeId, dx: f32| rects[&id].center() + Vec2::new(dx, 0.0);
+    // Onto a full decorator (the retry already has its child): beside it, by which half was hit.
+    assert_eq!(
+        drop_target(&tree, &rects, ids.pick, at(ids.retry, 10.0)),
+        Some((ids.seq, 3))
+    );
+    assert_eq!(
+        drop_target(&tree, &rects, ids.pick, at(ids.retry, -10.0)),
+        Some((ids.seq, 2))
+    );
+    // Into its own subtree: no.
+    assert_eq!(
+        drop_target(&tree, &rects, ids.retry, at(ids.place, 0.0)),
+        None
+    );
+    // Roots never move.
+    assert_eq!(
+        drop_target(&tree, &rects, ids.root, at(ids.pick, 0.0)),
+        None
+    );
+    // Onto itself, or just beside itself: nothing changes.
+    assert_eq!(
+        drop_target(&tree, &rects, ids.holding, at(ids.holding, 0.0)),
+        None
+    );
+    assert_eq!(
+        drop_target(&tree, &rects, ids.holding, at(ids.pick, 30.0)),
+        None
+    );
+    // In the gap between the second and third child: index 2 (before-the-move counting).
+    let gap = Pos2::new(
+        (rects[&ids.holding].right() + rects[&ids.retry].left()) / 2.0,
+        rects[&ids.holding].center().y,
+    );
+    assert_eq!(
+        drop_target(&tree, &rects, ids.pick, gap),
+        Some((ids.seq, 2))
+    );
+    // Onto a leaf under a decorator: its parent takes no second child.
+    assert_eq!(
+        drop_target(&tree, &rects, ids.pick, at(ids.place, -20.0)),
+        None
+    );
+}
+
+#[test]
+fn state_colours_are_distinct_and_idle_is_grey() {
+    assert_eq!(state_color(None), IDLE);
+    assert_eq!(state_color(Some(State::Ready)), IDLE);
+    assert_eq!(state_color(Some(State::Running)), RUNNING);
+    assert_eq!(state_color(Some(State::Succeeded)), SUCCEEDED);
+    assert_eq!(state_color(Some(State::Failed)), FAILED);
+    let all = [IDLE, RUNNING, SUCCEEDED, FAILED];
+    for (i, a) in all.iter().enumerate() {
+        for b in &all[i + 1..] {
+            assert_ne!(a, b);
+        }
+    }
+    let [r, g, b, _] = IDLE.to_array();
+    assert!(r.abs_diff(g) < 12 && g.abs_diff(b) < 12, "idle is a grey");
+    assert!(SUCCEEDED.g() > SUCCEEDED.r() && FAILED.r() > FAILED.g());
+    assert!(RUNNING.r() > 200 && RUNNING.g() > 150 && RUNNING.b() < 60);
+}
+
+/// Renders through wgpu (lavapipe here) and reads the fill colour inside the boxes.
+#[test]
+fn rendered_fill_follows_the_live_state() {
+    let (tree, ids) = sample();
+    let mut f = Fixture::new(tree);
+    f.states.insert(ids.pick, State::Running);
+    f.states.insert(ids.holding, State::Succeeded);
+    f.states.insert(ids.place, State::Failed);
+    f.changed.insert(ids.retry);
+    f.breakpoints.insert(ids.pick);
+    f.findings
+        .insert(ids.place, "Place needs a free surface".into());
+    let mut h = harness(f);
+    h.run_steps(2);
+    save_png(&mut h, "states");
+    let img = h.render().expect("wgpu render");
+    let ppp = 1.0; // the harness's pixels per point
+    let sample_at = |id: NodeId| {
+        let r = h.state().rect(id);
+        // Inside the border, left of the centred text.
+        let p = Pos2::new(r.left() + 4.0, r.center().y + 0.5) * ppp;
+        let px = img.get_pixel(p.x as u32, p.y as u32).0;
+        egui::Color32::from_rgb(px[0], px[1], px[2])
+    };
+    let close = |a: egui::Color32, b: egui::Color32| {
+        a.r().abs_diff(b.r()) <= 6 && a.g().abs_diff(b.g()) <= 6 && a.b().abs_diff(b.b()) <= 6
+    };
+    for (id, want) in [
+        (ids.pick, RUNNING),
+        (ids.holding, SUCCEEDED),
+        (ids.place, FAILED),
+        (ids.seq, IDLE),
+    ] {
+        let got = sample_at(id);
+        assert!(close(got, want), "{id}: drew {got:?}, want {want:?}");
+    }
+}
