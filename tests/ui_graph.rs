@@ -560,3 +560,40 @@ fn rendered_fill_follows_the_live_state() {
         assert!(close(got, want), "{id}: drew {got:?}, want {want:?}");
     }
 }
+
+#[test]
+fn hovering_a_node_with_a_finding_shows_it_as_a_tooltip() {
+    let (tree, ids) = sample();
+    let mut f = Fixture::new(tree);
+    f.findings
+        .insert(ids.place, "Place needs a free surface".into());
+    let mut h = harness(f);
+    assert!(h.query_by_label("Place needs a free surface").is_none());
+    let c = h.state().rect(ids.place).center();
+    h.hover_at(c);
+    h.run_steps(8);
+    assert!(h.query_by_label("Place needs a free surface").is_some());
+    // Nodes without findings show no tooltip.
+    let c = h.state().rect(ids.pick).center();
+    h.hover_at(c);
+    h.run_steps(8);
+    assert!(h.query_by_label("Place needs a free surface").is_none());
+}
+
+#[test]
+fn the_mouse_wheel_pans_the_view() {
+    let (tree, ids) = sample();
+    let mut h = harness(Fixture::new(tree));
+    let before = h.state().rect(ids.seq).center();
+    h.hover_at(Pos2::new(40.0, 40.0));
+    h.event(Event::MouseWheel {
+        unit: egui::MouseWheelUnit::Point,
+        delta: Vec2::new(0.0, -50.0),
+        phase: egui::TouchPhase::Move,
+        modifiers: Modifiers::NONE,
+    });
+    h.run_steps(20);
+    let after = h.state().rect(ids.seq).center();
+    assert!(after.y < before.y - 20.0, "{before:?} -> {after:?}");
+    assert!((after.x - before.x).abs() < 0.5);
+}

@@ -39,6 +39,21 @@ pub struct StartOptions {
     pub no_session: bool,
 }
 
+/// A file dialog the app is waiting for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum DialogKind {
+    OpenScene,
+    OpenTree,
+    SaveTree,
+}
+
+/// Something that replaces the document, held back while the user decides about unsaved changes.
+#[derive(Debug, Clone, PartialEq)]
+enum Pending {
+    Demo,
+    Open(PathBuf),
+}
+
 /// Which tab the left column shows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum LeftTab {
@@ -69,6 +84,10 @@ pub struct BtApp {
     last_autosave: f64,
     autosaved_text: String,
     chat_input: String,
+    recent: Vec<PathBuf>,
+    pending_discard: Option<Pending>,
+    #[cfg(not(target_arch = "wasm32"))]
+    pending_dialog: Option<(DialogKind, std::sync::mpsc::Receiver<Option<PathBuf>>)>,
 }
 
 fn demo_scene() -> Scene {
@@ -158,6 +177,13 @@ impl BtApp {
             last_autosave: 0.0,
             autosaved_text: String::new(),
             chat_input: String::new(),
+            recent: restored
+                .as_ref()
+                .map(|s| s.recent.clone())
+                .unwrap_or_default(),
+            pending_discard: None,
+            #[cfg(not(target_arch = "wasm32"))]
+            pending_dialog: None,
         };
         app.rebuild_world();
         app
@@ -261,33 +287,38 @@ impl BtApp {
                 {
                     if ui.button("Open scene folder…").clicked() {
                         ui.close();
-                        if let Some(dir) = rfd::FileDialog::new().pick_folder() {
-                            self.open_scene(dir);
-                        }
+                        self.dialog(DialogKind::OpenScene);
                     }
                     if ui.button("Open tree…").clicked() {
                         ui.close();
-                        if let Some(p) = rfd::FileDialog::new()
-                            .add_filter("trees", &["mdsl", "json", "xml"])
-                            .pick_file()
-                        {
-                            self.open_tree(p);
-                        }
+                        self.dialog(DialogKind::OpenTree);
                     }
                     if ui.button("Save tree").clicked() {
                         ui.close();
-                        self.save_tree(false);
+                        match self.doc.tree_path.clone() {
+                            Some(p) => self.save_tree_to(p),
+                            None => self.dialog(DialogKind::SaveTree),
+                        }
                     }
                     if ui.button("Save tree as…").clicked() {
                         ui.close();
-                        self.save_tree(true);
+                        self.dialog(DialogKind::SaveTree);
                     }
+                    ui.menu_button("Recent", |ui| {
+                        if self.recent.is_empty() {
+                            ui.weak("nothing yet");
+                        }
+                        for p in self.recent.clone() {
+                            if ui.button(p.display().to_string()).clicked() {
+                                ui.close();
+                                self.request_open(p);
+                            }
+                        }
+                    });
                 }
                 if ui.button("Open the cafe demo").clicked() {
                     ui.close();
-                    self.doc = Document::new(demo_scene(), None, None);
-                    self.scene_json = self.doc.scene.environment.to_json_string();
-                    self.rebuild_world();
+                    self.guarded(Pending::Demo);
                 }
             });
             ui.menu_button("Edit", |ui| {
@@ -396,6 +427,7 @@ impl BtApp {
     fn open_scene(&mut self, dir: PathBuf) {
         match load_scene(&dir) {
             Ok(scene) => {
+                self.remember(&dir);
                 self.doc = Document::new(scene, Some(dir.clone()), None);
                 self.scene_json = self.doc.scene.environment.to_json_string();
                 self.status = format!("Opened scene {}", dir.display());
@@ -418,6 +450,7 @@ impl BtApp {
                 };
                 match parsed {
                     Ok(t) => {
+                        self.remember(&p);
                         self.doc.previous = Some(self.doc.tree().clone());
                         self.doc.editor.replace("open tree", t);
                         self.doc.tree_changed();
@@ -436,23 +469,146 @@ impl BtApp {
     }
 
     #[cfg(not(target_arch = "wasm32"))]
-    fn save_tree(&mut self, ask: bool) {
-        let path = match (&self.doc.tree_path, ask) {
-            (Some(p), false) => Some(p.clone()),
-            _ => rfd::FileDialog::new()
-                .add_filter("MDSL", &["mdsl"])
-                .set_file_name("tree.mdsl")
-                .save_file(),
-        };
-        if let Some(p) = path {
-            match crate::scene::write_atomic(&p, self.doc.text.as_bytes()) {
-                Ok(()) => {
-                    self.doc.tree_path = Some(p.clone());
-                    self.doc.mark_saved();
-                    self.status = format!("Saved {}", p.display());
-                }
-                Err(e) => self.status = format!("Could not save {}: {e}", p.display()),
+    fn save_tree_to(&mut self, p: PathBuf) {
+        match crate::scene::write_atomic(&p, self.doc.text.as_bytes()) {
+            Ok(()) => {
+                self.remember(&p);
+                self.doc.tree_path = Some(p.clone());
+                self.doc.mark_saved();
+                self.status = format!("Saved {}", p.display());
             }
+            Err(e) => self.status = format!("Could not save {}: {e}", p.display()),
+        }
+    }
+
+    /// Keeps `p` at the top of the recent files.
+    fn remember(&mut self, p: &std::path::Path) {
+        self.recent.retain(|r| r != p);
+        self.recent.insert(0, p.to_path_buf());
+        self.recent.truncate(8);
+    }
+
+    /// Opens a native file dialog on a worker thread so the UI keeps drawing; the answer is picked up by
+    /// [`BtApp::poll_dialog`] on a later frame.
+    #[cfg(not(target_arch = "wasm32"))]
+    fn dialog(&mut self, kind: DialogKind) {
+        if self.pending_dialog.is_some() {
+            return;
+        }
+        let (tx, rx) = std::sync::mpsc::channel();
+        let name = self
+            .doc
+            .tree_path
+            .as_ref()
+            .and_then(|p| p.file_name())
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "tree.mdsl".into());
+        std::thread::spawn(move || {
+            let picked = match kind {
+                DialogKind::OpenScene => rfd::FileDialog::new()
+                    .set_title("Open a scene folder")
+                    .pick_folder(),
+                DialogKind::OpenTree => rfd::FileDialog::new()
+                    .set_title("Open a tree")
+                    .add_filter("trees", &["mdsl", "json", "xml"])
+                    .pick_file(),
+                DialogKind::SaveTree => rfd::FileDialog::new()
+                    .set_title("Save the tree")
+                    .add_filter("MDSL", &["mdsl"])
+                    .set_file_name(name)
+                    .save_file(),
+            };
+            let _ = tx.send(picked);
+        });
+        self.pending_dialog = Some((kind, rx));
+        self.status = "Waiting for the file dialog…".into();
+    }
+
+    #[cfg(not(target_arch = "wasm32"))]
+    fn poll_dialog(&mut self) {
+        let Some((kind, rx)) = &self.pending_dialog else {
+            return;
+        };
+        let kind = *kind;
+        match rx.try_recv() {
+            Ok(picked) => {
+                self.pending_dialog = None;
+                self.status = "Ready.".into();
+                match (kind, picked) {
+                    (DialogKind::SaveTree, Some(p)) => self.save_tree_to(p),
+                    (_, Some(p)) => self.request_open(p),
+                    (_, None) => {}
+                }
+            }
+            Err(std::sync::mpsc::TryRecvError::Empty) => {}
+            Err(std::sync::mpsc::TryRecvError::Disconnected) => {
+                self.pending_dialog = None;
+                self.status = "The file dialog could not be shown on this system.".into();
+            }
+        }
+    }
+
+    /// Opens a file or folder, asking first when there are unsaved changes.
+    fn request_open(&mut self, p: PathBuf) {
+        self.guarded(Pending::Open(p));
+    }
+
+    /// Runs `what` now, or after the user agrees to discard unsaved changes.
+    fn guarded(&mut self, what: Pending) {
+        if self.doc.is_dirty() {
+            self.pending_discard = Some(what);
+        } else {
+            self.perform(what);
+        }
+    }
+
+    fn perform(&mut self, what: Pending) {
+        match what {
+            Pending::Demo => {
+                self.doc = Document::new(demo_scene(), None, None);
+                self.scene_json = self.doc.scene.environment.to_json_string();
+                self.rebuild_world();
+            }
+            #[cfg(not(target_arch = "wasm32"))]
+            Pending::Open(p) => {
+                if p.is_dir() {
+                    self.open_scene(p);
+                } else {
+                    self.open_tree(p);
+                }
+            }
+            #[cfg(target_arch = "wasm32")]
+            Pending::Open(p) => {
+                self.status = format!("Opening {} needs the native app", p.display())
+            }
+        }
+    }
+
+    fn discard_prompt(&mut self, ctx: &egui::Context) {
+        if self.pending_discard.is_none() {
+            return;
+        }
+        let mut answer = None;
+        egui::Modal::new(egui::Id::new("discard")).show(ctx, |ui| {
+            ui.heading("Discard unsaved changes?");
+            ui.label("The tree has changes that are not saved to a file (the autosaved session keeps them until then).");
+            ui.horizontal(|ui| {
+                if ui.button("Discard").clicked() {
+                    answer = Some(true);
+                }
+                if ui.button("Cancel").clicked() {
+                    answer = Some(false);
+                }
+            });
+        });
+        match answer {
+            Some(true) => {
+                if let Some(w) = self.pending_discard.take() {
+                    self.perform(w);
+                }
+            }
+            Some(false) => self.pending_discard = None,
+            None => {}
         }
     }
 
@@ -642,11 +798,13 @@ impl BtApp {
         let font = egui::TextStyle::Monospace.resolve(ui.style());
         let mut layouter = |ui: &egui::Ui, buf: &dyn egui::TextBuffer, wrap: f32| {
             let mut job = layout(buf.as_str(), &marks, dark, font.clone());
-            job.wrap.max_width = wrap;
+            // Code does not wrap: long lines scroll sideways.
+            let _ = wrap;
+            job.wrap.max_width = f32::INFINITY;
             ui.fonts_mut(|f| f.layout_job(job))
         };
         let findings_height = (self.doc.findings.len().min(6) as f32) * 18.0 + 8.0;
-        egui::ScrollArea::vertical()
+        egui::ScrollArea::both()
             .id_salt("text")
             .max_height((ui.available_height() - findings_height).max(80.0))
             .show(ui, |ui| {
@@ -844,12 +1002,39 @@ impl BtApp {
             findings: &findings,
             names: &names,
         };
+        let selected = self.graph.selected();
+        let mut edit = None;
+        egui::Panel::right("inspector").resizable(true).default_size(300.0).show(ui, |ui| {
+            ui.heading("Inspector");
+            match selected {
+                Some(id) => edit = super::inspector::show(ui, self.doc.tree(), id, &self.doc.scene).map(|c| (id, c)),
+                None => {
+                    ui.weak("Click a node to inspect it; right-click for add, delete, wrap, unwrap, change kind and breakpoints; drag to reorder or move.");
+                }
+            }
+            if !self.breakpoints.is_empty() {
+                ui.separator();
+                ui.label(format!("{} breakpoint(s): the run pauses when such a node starts", self.breakpoints.len()));
+            }
+        });
         let actions = self.graph.show(ui, &input);
         self.apply_graph_actions(actions);
+        if let Some((id, call)) = edit {
+            let before = self.doc.tree().clone();
+            match self.doc.editor.edit_call(id, &call.name, call.args) {
+                Ok(()) => {
+                    self.doc.previous = Some(before);
+                    self.doc.tree_changed();
+                    self.reset_run();
+                }
+                Err(e) => self.status = format!("Edit refused: {e}"),
+            }
+        }
     }
 
     fn autosave(&mut self, now: f64) {
-        if self.start.no_session
+        if cfg!(target_arch = "wasm32")
+            || self.start.no_session
             || now - self.last_autosave < 2.0
             || self.autosaved_text == self.doc.text
         {
@@ -860,7 +1045,7 @@ impl BtApp {
             scene_dir: self.doc.scene_dir.clone(),
             tree_text: Some(self.doc.text.clone()),
             tree_path: self.doc.tree_path.clone(),
-            recent: Vec::new(),
+            recent: self.recent.clone(),
             seed: self.seed,
             speed: self.speed,
             misjudge: self.misjudge,
@@ -875,12 +1060,7 @@ impl BtApp {
         let dropped = ctx.input(|i| i.raw.dropped_files.clone());
         #[cfg(not(target_arch = "wasm32"))]
         for f in dropped {
-            let p = f.path().to_path_buf();
-            if p.is_dir() {
-                self.open_scene(p);
-            } else {
-                self.open_tree(p);
-            }
+            self.request_open(f.path().to_path_buf());
         }
         #[cfg(target_arch = "wasm32")]
         let _ = dropped;
@@ -890,6 +1070,16 @@ impl BtApp {
         let Some(path) = self.start.screenshot.clone() else {
             return;
         };
+        if self.frames_drawn == 2 {
+            // Show the demo mid-task: the robot has picked up the first cup and checks it for liquid.
+            if let Some(r) = &mut self.run {
+                for _ in 0..60 {
+                    r.step_tick();
+                }
+            }
+            self.graph
+                .select(self.doc.tree().all_preorder().get(5).copied());
+        }
         if self.frames_drawn == 20 && !self.screenshot_requested {
             self.screenshot_requested = true;
             ctx.send_viewport_cmd(egui::ViewportCommand::Screenshot(egui::UserData::default()));
@@ -901,14 +1091,17 @@ impl BtApp {
             })
         });
         if let Some(image) = shot {
-            let [w, h] = image.size;
-            let rgba: Vec<u8> = image.pixels.iter().flat_map(|c| c.to_array()).collect();
             #[cfg(not(target_arch = "wasm32"))]
-            match crate::render::write_png(&path, w as u32, h as u32, &rgba) {
-                Ok(()) => println!("wrote {} ({w}x{h})", path.display()),
-                Err(e) => eprintln!("{}: {e}", path.display()),
+            {
+                let [w, h] = image.size;
+                let rgba: Vec<u8> = image.pixels.iter().flat_map(|c| c.to_array()).collect();
+                match crate::render::write_png(&path, w as u32, h as u32, &rgba) {
+                    Ok(()) => println!("wrote {} ({w}x{h})", path.display()),
+                    Err(e) => eprintln!("{}: {e}", path.display()),
+                }
             }
-            let _ = (&path, rgba);
+            #[cfg(target_arch = "wasm32")]
+            let _ = (&path, image);
             ctx.send_viewport_cmd(egui::ViewportCommand::Close);
         }
         ctx.request_repaint();
@@ -949,6 +1142,9 @@ impl eframe::App for BtApp {
             self.reset_run();
         }
         self.handle_dropped_files(&ctx);
+        #[cfg(not(target_arch = "wasm32"))]
+        self.poll_dialog();
+        self.discard_prompt(&ctx);
         if let Some(r) = &mut self.run {
             r.advance(dt, &self.breakpoints);
             if r.playing {
@@ -978,7 +1174,7 @@ impl eframe::App for BtApp {
                 .resizable(true)
                 .default_size(ui.available_height() * 0.5)
                 .show(ui, |ui| self.graph_panel(ui));
-            egui::CentralPanel::default().show(ui, |ui| self.viewport(ui));
+            egui::CentralPanel::no_frame().show(ui, |ui| self.viewport(ui));
         });
         self.autosave(now);
         self.screenshot(&ctx);

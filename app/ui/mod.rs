@@ -5,7 +5,9 @@ mod app;
 mod document;
 pub mod graph;
 mod highlight;
+mod inspector;
 mod run_state;
+pub mod scene_editor;
 mod session;
 mod viewport;
 

@@ -59,6 +59,7 @@ pub fn load() -> Option<Session> {
 }
 
 /// Writes the session atomically.
+#[cfg(not(target_arch = "wasm32"))]
 pub fn save(s: &Session) -> Result<(), String> {
     let p = path().ok_or("no place for the session file (HOME is not set)")?;
     if let Some(dir) = p.parent() {
@@ -66,4 +67,10 @@ pub fn save(s: &Session) -> Result<(), String> {
     }
     let text = serde_json::to_string_pretty(s).map_err(|e| e.to_string())?;
     crate::scene::write_atomic(&p, text.as_bytes()).map_err(|e| format!("{}: {e}", p.display()))
+}
+
+/// On the web there is no session file; the browser build keeps its session elsewhere.
+#[cfg(target_arch = "wasm32")]
+pub fn save(_s: &Session) -> Result<(), String> {
+    Err("no session file in the browser".into())
 }

@@ -324,9 +324,13 @@ impl GraphEditor {
         if !self.layout_frozen {
             // egui_graphs' random layout runs once unless its state says it already ran: say so, so
             // it never moves our nodes. Its state type is opaque apart from serde.
-            if let Ok(state) =
-                serde_json::from_value::<LayoutStateRandom>(serde_json::json!({"triggered": true}))
-            {
+            let state =
+                serde_json::from_value::<LayoutStateRandom>(serde_json::json!({"triggered": true}));
+            debug_assert!(
+                state.is_ok(),
+                "egui_graphs' random layout state no longer has `triggered`"
+            );
+            if let Ok(state) = state {
                 egui_graphs::set_layout_state(ui, state, Some(self.view_id.clone()));
             }
             self.layout_frozen = true;
