@@ -12,6 +12,7 @@ mod render;
 mod robot;
 mod scenarios;
 mod scene;
+mod scene_edit;
 mod sim;
 mod ui_app;
 mod ui_graph;

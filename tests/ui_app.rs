@@ -134,3 +134,49 @@ fn the_scene_editor_rejects_an_invalid_edit_and_keeps_the_old_value() {
     h.get_by_label_contains("Not applied");
     assert_eq!(h.state().document().scene.environment, before);
 }
+
+#[test]
+fn the_session_autosaves_and_is_restored_on_the_next_launch() {
+    let path = std::env::temp_dir().join(format!("bt-session-{}.json", std::process::id()));
+    let _ = std::fs::remove_file(&path);
+    // Only this test reads the variable: the others start with `no_session`.
+    std::env::set_var("BT_BUILDER_SESSION", &path);
+    let new_app = || {
+        Harness::builder()
+            .with_size([1400.0, 900.0])
+            .build_eframe(|cc| BtApp::new(cc, StartOptions::default()))
+    };
+    let mut h = new_app();
+    h.run_steps(2);
+    let edited = "root {\n    sequence {\n        action [PickUp, \"cup\", \"table\", \"table_area\"]\n    }\n}\n";
+    let text = h.state().document().text.clone();
+    h.get_by_value(&text).focus();
+    h.run_steps(1);
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::A);
+    h.run_steps(1);
+    h.get_by_value(&text).type_text(edited);
+    // A few seconds of frames: the autosave runs two seconds after a change.
+    let saved_edit = || {
+        std::fs::read_to_string(&path)
+            .is_ok_and(|t| t.contains("sequence {\\n        action [PickUp"))
+    };
+    for _ in 0..600 {
+        h.step();
+        if saved_edit() {
+            break;
+        }
+    }
+    assert!(path.exists(), "the session was written");
+    let saved: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    assert_eq!(saved["tree_text"], edited);
+    drop(h);
+    // Next launch: the edited tree is back.
+    let mut h = new_app();
+    h.run_steps(2);
+    assert_eq!(h.state().document().text, edited);
+    assert_eq!(h.state().document().tree().len(), 3);
+    h.get_by_label_contains("Restored the last session");
+    std::env::remove_var("BT_BUILDER_SESSION");
+    let _ = std::fs::remove_file(&path);
+}

@@ -11,6 +11,7 @@
 //! Parsing works from `&str` everywhere (so the core builds for `wasm32-unknown-unknown`); only
 //! [`Scene::load_dir`], [`Environment::load`] and [`Environment::save`] touch the filesystem, natively.
 
+mod edit;
 mod environment;
 #[cfg(not(target_arch = "wasm32"))]
 mod fsio;
@@ -20,6 +21,7 @@ mod relation;
 mod simulation;
 mod validate;
 
+pub use edit::*;
 pub use environment::{
     AssetList, Catalog, Environment, Location, Metadata, RelationList, Situation, ENVIRONMENT_KEY,
     SECTIONS, SIMULATION_KEY,

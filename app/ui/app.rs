@@ -84,6 +84,7 @@ pub struct BtApp {
     last_autosave: f64,
     autosaved_text: String,
     chat_input: String,
+    scene_editor: super::scene_editor::SceneEditorState,
     recent: Vec<PathBuf>,
     pending_discard: Option<Pending>,
     #[cfg(not(target_arch = "wasm32"))]
@@ -177,6 +178,7 @@ impl BtApp {
             last_autosave: 0.0,
             autosaved_text: String::new(),
             chat_input: String::new(),
+            scene_editor: Default::default(),
             recent: restored
                 .as_ref()
                 .map(|s| s.recent.clone())
@@ -639,46 +641,18 @@ impl BtApp {
 
     fn scene_panel(&mut self, ui: &mut egui::Ui) {
         egui::ScrollArea::vertical().show(ui, |ui| {
-            let env = &self.doc.scene.environment;
-            egui::CollapsingHeader::new(format!("Locations ({})", env.location_names().len()))
-                .default_open(true)
-                .show(ui, |ui| {
-                    for name in env.location_names() {
-                        let l = env.location(name);
-                        let p = l
-                            .and_then(|l| l.position)
-                            .map(|p| format!("({:.2}, {:.2}, {:.2})", p[0], p[1], p[2]))
-                            .unwrap_or_else(|| "no position".into());
-                        ui.label(format!("{name}  {p}  → {}", env.assets_at(name).join(", ")));
-                    }
-                });
-            egui::CollapsingHeader::new(format!("Objects ({})", env.object_names().len())).show(
+            let change = super::scene_editor::show(
                 ui,
-                |ui| {
-                    for name in env.object_names() {
-                        ui.label(name);
-                    }
-                    for name in env.instance_names() {
-                        ui.label(format!(
-                            "  {name}: {}",
-                            env.instance_type(name).unwrap_or("?")
-                        ));
-                    }
-                },
+                &mut self.doc.scene.environment,
+                &mut self.scene_editor,
             );
-            egui::CollapsingHeader::new(format!("Assets ({})", env.asset_names().len())).show(
-                ui,
-                |ui| {
-                    for name in env.asset_names() {
-                        let rel: Vec<String> = env
-                            .relations_of(name)
-                            .iter()
-                            .map(|r| r.object.clone())
-                            .collect();
-                        ui.label(format!("{name}: {}", rel.join(", ")));
-                    }
-                },
-            );
+            if let Some(change) = change {
+                self.status = format!("Scene: {change}; the world was rebuilt.");
+                self.doc.recheck();
+                self.scene_json = self.doc.scene.environment.to_json_string();
+                self.scene_json_error = None;
+                self.rebuild_world();
+            }
             ui.separator();
             for f in &self.doc.scene_findings {
                 let c = if f.severity == Severity::Error {

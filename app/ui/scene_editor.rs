@@ -1,7 +1,7 @@
 //! The structured scene editor: collapsible Locations, Objects and Assets sections over an
 //! [`Environment`], every change made through the edit functions of [`crate::scene`] (so references stay
 //! consistent and a refused edit changes nothing), with the refusal shown in red and the validation
-//! findings shown under the section they concern.
+//! findings shown under the section they concern. Locations start open, Objects and Assets collapsed.
 //!
 //! Names are edited in text fields committed on Enter or when the field loses focus (Escape reverts);
 //! poses are edited with drag values committed when the drag ends or the typed value is confirmed, so the
@@ -204,7 +204,7 @@ fn section(
     }
     egui::CollapsingHeader::new(header)
         .id_salt(salt)
-        .default_open(true)
+        .default_open(which == Section::Locations)
         .show(ui, |ui| {
             if let Some((s, e)) = &state.error {
                 if *s == which {
@@ -549,12 +549,12 @@ fn objects(ui: &mut egui::Ui, state: &mut SceneEditorState, env: &Environment, e
                 return;
             };
             ui.horizontal_wrapped(|ui| {
-                ui.strong(name);
-                ui.label("type");
+                ui.strong(name)
+                    .on_hover_text("an instance of the simulation");
                 let ty = inst.type_name.as_deref().unwrap_or("?");
                 egui::ComboBox::from_id_salt("type")
                     .selected_text(ty)
-                    .width(90.0)
+                    .width(80.0)
                     .show_ui(ui, |ui| {
                         for t in &types {
                             if ui.selectable_label(*t == ty, *t).clicked() && *t != ty {
@@ -567,16 +567,18 @@ fn objects(ui: &mut egui::Ui, state: &mut SceneEditorState, env: &Environment, e
                             }
                         }
                     });
-                let state_name = inst
-                    .state
-                    .as_ref()
-                    .map(|s| s.name().to_string())
-                    .unwrap_or_else(|| "on_something".into());
-                ui.label(state_name);
+                let how = inst.state.clone().unwrap_or(ObjectState::OnSomething);
+                let word = match how {
+                    ObjectState::InsideSomething => "in",
+                    ObjectState::InsideHand => "held, from",
+                    _ => "on",
+                };
+                ui.label(word)
+                    .on_hover_text(format!("starts {how} (simulation.instances.{name}.asset)"));
                 let on = inst.asset.as_deref().unwrap_or("?");
                 egui::ComboBox::from_id_salt("asset")
                     .selected_text(on)
-                    .width(90.0)
+                    .width(80.0)
                     .show_ui(ui, |ui| {
                         for a in &assets {
                             if ui.selectable_label(*a == on, *a).clicked() && *a != on {
@@ -667,14 +669,14 @@ fn hidden_properties(
             ui.add(
                 egui::TextEdit::singleline(key)
                     .id_salt("new_hidden_key")
-                    .hint_text("hidden property")
-                    .desired_width(100.0),
+                    .hint_text("property")
+                    .desired_width(80.0),
             );
             ui.add(
                 egui::TextEdit::singleline(value)
                     .id_salt("new_hidden_value")
-                    .hint_text("true / false / text")
-                    .desired_width(90.0),
+                    .hint_text("value")
+                    .desired_width(80.0),
             );
             ui.button("+ add property")
                 .on_hover_text("A property only a visual check reveals")
@@ -752,6 +754,9 @@ fn assets(ui: &mut egui::Ui, state: &mut SceneEditorState, env: &Environment, ed
             let listed = env.relations_of(a);
             ui.horizontal_wrapped(|ui| {
                 ui.label("holds:");
+                if listed.is_empty() {
+                    ui.weak("nothing");
+                }
                 for r in &listed {
                     if ui
                         .button(format!("{r} ✖"))
