@@ -40,6 +40,7 @@ pub struct StartOptions {
 }
 
 /// A file dialog the app is waiting for.
+#[cfg(not(target_arch = "wasm32"))]
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum DialogKind {
     OpenScene,
@@ -49,6 +50,7 @@ enum DialogKind {
 
 /// Something that replaces the document, held back while the user decides about unsaved changes.
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(target_arch = "wasm32", allow(dead_code))]
 enum Pending {
     Demo,
     Open(PathBuf),
@@ -484,6 +486,7 @@ impl BtApp {
     }
 
     /// Keeps `p` at the top of the recent files.
+    #[cfg_attr(target_arch = "wasm32", allow(dead_code))]
     fn remember(&mut self, p: &std::path::Path) {
         self.recent.retain(|r| r != p);
         self.recent.insert(0, p.to_path_buf());
@@ -551,6 +554,7 @@ impl BtApp {
     }
 
     /// Opens a file or folder, asking first when there are unsaved changes.
+    #[cfg_attr(target_arch = "wasm32", allow(dead_code))]
     fn request_open(&mut self, p: PathBuf) {
         self.guarded(Pending::Open(p));
     }
