@@ -178,7 +178,10 @@ fn refused_edits_leave_the_tree_and_history_untouched() {
         .is_err());
     assert!(ed.edit_call(seq, "X", vec![]).is_err());
     assert_eq!(ed.tree(), &before);
-    assert!(ed.can_redo(), "refused edits do not clear the redo of the undone wrap");
+    assert!(
+        ed.can_redo(),
+        "refused edits do not clear the redo of the undone wrap"
+    );
     assert_eq!(ed.undo_label(), None, "refused edits add nothing to undo");
 }
 

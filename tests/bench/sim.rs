@@ -10,14 +10,32 @@ fn main() {
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/cafe");
     let scene = Scene::load_dir(dir).expect("cafe scene");
     let tree = mdsl::parse(&scene.tree("clear_cups").expect("tree").text).expect("parses");
-    let exp = Experiment::from_json_str(&std::fs::read_to_string(format!("{dir}/experiment.json")).unwrap()).unwrap();
-    let setup = Setup::with_cafe_bot(scene.environment.clone(), scene.actions.clone()).expect("setup");
+    let exp = Experiment::from_json_str(
+        &std::fs::read_to_string(format!("{dir}/experiment.json")).unwrap(),
+    )
+    .unwrap();
+    let setup =
+        Setup::with_cafe_bot(scene.environment.clone(), scene.actions.clone()).expect("setup");
     let trial = |k: usize| {
-        run_trial(&setup, &tree, true, &exp, Box::new(GroundTruth), k, k as u64, 20_000, false).expect("runs")
+        run_trial(
+            &setup,
+            &tree,
+            true,
+            &exp,
+            Box::new(GroundTruth),
+            k,
+            k as u64,
+            20_000,
+            false,
+        )
+        .expect("runs")
     };
     // Warm up.
     let first = trial(0);
-    assert!(first.all_met(), "the benchmark scenario must succeed: {first:?}");
+    assert!(
+        first.all_met(),
+        "the benchmark scenario must succeed: {first:?}"
+    );
 
     // One core: trials back to back.
     let n = 20;
@@ -31,7 +49,9 @@ fn main() {
     let speed = sim_seconds / wall;
 
     // All cores: the same trials spread over threads.
-    let cores = std::thread::available_parallelism().map(|c| c.get()).unwrap_or(1);
+    let cores = std::thread::available_parallelism()
+        .map(|c| c.get())
+        .unwrap_or(1);
     let start = Instant::now();
     let next = std::sync::atomic::AtomicUsize::new(0);
     std::thread::scope(|s| {
@@ -48,7 +68,10 @@ fn main() {
     let all_wall = start.elapsed().as_secs_f64();
     let all_rate = (n * cores) as f64 / all_wall;
 
-    println!("cafe scenario (clear all cups), ground-truth perception, {:.1} simulated s per trial", first.sim_time);
+    println!(
+        "cafe scenario (clear all cups), ground-truth perception, {:.1} simulated s per trial",
+        first.sim_time
+    );
     println!("one core : {n} trials in {wall:.2} s wall = {one_core_rate:.1} trials/s");
     println!(
         "           {sim_seconds:.0} simulated s / {wall:.2} wall s = {speed:.0}x real time (goal >= 200x: {})",
