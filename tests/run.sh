@@ -44,4 +44,5 @@ if ! "$PYTHON" -c 'import behaviortreepy' >/dev/null 2>&1; then
     || "$PYTHON" -m pip install --quiet --disable-pip-version-check --break-system-packages behaviortreepy==0.1.4
 fi
 
-cargo test --all-targets "$@"
+# Unit and integration tests (the benchmarks are built by clippy --all-targets and run with cargo bench).
+cargo test --lib --bins --tests "$@"
