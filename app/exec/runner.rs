@@ -91,8 +91,9 @@ struct Work {
 
 /// Why an update stopped early: a guard failed (unwinds to the node that carries it) or an error.
 enum Interrupt {
-    Guard { source: usize, succeed: bool },
-    Error(StepError),
+    Guard { source: u32, succeed: bool },
+    // Boxed so that an update's `Result` stays two words (errors are rare; every update returns one).
+    Error(Box<StepError>),
 }
 
 /// Runs a tree step by step with Mistreevous 4.3.1 semantics; see the [module docs](super).
@@ -104,6 +105,16 @@ enum Interrupt {
 pub struct Executor {
     instances: Vec<Instance>,
     ops: Vec<Op>,
+    // Compact copies of what every update reads, so a step does not walk the (large) instances:
+    /// The tree node of each instance.
+    node_of: Vec<NodeId>,
+    /// Each instance's children are `kids[kid_start[i]..kid_start[i + 1]]`.
+    kid_start: Vec<u32>,
+    kids: Vec<u32>,
+    /// Each instance's subtree is `i..subtree_end[i]` (instances are numbered in pre-order).
+    subtree_end: Vec<u32>,
+    /// Per instance: which of guards ([`HAS_GUARDS`]) and callbacks it has to look at.
+    flags: Vec<u8>,
     guard_paths: Vec<Vec<usize>>,
     by_node: Vec<Vec<InstanceId>>,
     states: Vec<State>,
@@ -114,11 +125,20 @@ pub struct Executor {
     events: Vec<Event>,
 }
 
+/// [`Executor::flags`]: the instance or one of its ancestors carries a guard.
+const HAS_GUARDS: u8 = 1;
+/// [`Executor::flags`]: the instance has an `entry` callback.
+const HAS_ENTRY: u8 = 2;
+/// [`Executor::flags`]: the instance has a `step` callback.
+const HAS_STEP: u8 = 4;
+/// [`Executor::flags`]: the instance has an `exit` callback.
+const HAS_EXIT: u8 = 8;
+
 fn err(i: usize, message: String) -> Interrupt {
-    Interrupt::Error(StepError {
+    Interrupt::Error(Box::new(StepError {
         instance: Some(InstanceId(i as u32)),
         message,
-    })
+    }))
 }
 
 fn draw_count(c: Count, random: &mut Random) -> Option<f64> {
@@ -151,6 +171,42 @@ impl Executor {
             }
             guard_paths.push(path);
         }
+        let node_of = instances.iter().map(|i| i.node).collect();
+        let mut kid_start = Vec::with_capacity(n + 1);
+        let mut kids = Vec::with_capacity(n.saturating_sub(1));
+        for inst in &instances {
+            kid_start.push(kids.len() as u32);
+            kids.extend(inst.children.iter().map(|c| c.0));
+        }
+        kid_start.push(kids.len() as u32);
+        let mut subtree_end = vec![0u32; n];
+        for i in (0..n).rev() {
+            subtree_end[i] = match instances[i].children.last() {
+                Some(c) => subtree_end[c.index()],
+                None => i as u32 + 1,
+            };
+        }
+        let flags = instances
+            .iter()
+            .zip(&guard_paths)
+            .map(|(inst, path)| {
+                let a = &inst.attrs;
+                let mut f = 0;
+                if !path.is_empty() {
+                    f |= HAS_GUARDS;
+                }
+                if a.entry.is_some() {
+                    f |= HAS_ENTRY;
+                }
+                if a.step.is_some() {
+                    f |= HAS_STEP;
+                }
+                if a.exit.is_some() {
+                    f |= HAS_EXIT;
+                }
+                f
+            })
+            .collect();
         let mut by_node = vec![Vec::new(); tree.id_bound()];
         for (i, inst) in instances.iter().enumerate() {
             for &b in &inst.branches {
@@ -161,6 +217,11 @@ impl Executor {
         Ok(Executor {
             instances,
             ops,
+            node_of,
+            kid_start,
+            kids,
+            subtree_end,
+            flags,
             guard_paths,
             by_node,
             states: vec![State::Ready; n],
@@ -182,16 +243,16 @@ impl Executor {
         }
         let error = match self.update(0, leaves) {
             Ok(()) => None,
-            Err(Interrupt::Error(e)) => Some(e),
+            Err(Interrupt::Error(e)) => Some(*e),
             Err(Interrupt::Guard { source, .. }) => Some(StepError {
-                instance: Some(InstanceId(source as u32)),
+                instance: Some(InstanceId(source)),
                 message: "a guard failure was not handled by its node".into(),
             }),
         };
         StepReport {
             tick: self.tick,
             root: self.states[0],
-            events: std::mem::take(&mut self.events),
+            events: self.take_events(),
             error,
         }
     }
@@ -202,7 +263,13 @@ impl Executor {
     pub fn reset(&mut self, leaves: &mut dyn Leaves) -> Vec<Event> {
         self.stamp = self.tick + 1;
         self.reset_node(0, leaves);
-        std::mem::take(&mut self.events)
+        self.take_events()
+    }
+
+    /// The events recorded so far; the next batch starts with room for as many (steps tend to repeat).
+    fn take_events(&mut self) -> Vec<Event> {
+        let room = self.events.len();
+        std::mem::replace(&mut self.events, Vec::with_capacity(room))
     }
 
     /// The number of steps taken so far (the tick of the last step).
@@ -279,52 +346,86 @@ impl Executor {
         LeafCtx {
             tick: self.tick,
             instance: InstanceId(i as u32),
-            node: self.instances[i].node,
+            node: self.node_of[i],
             first,
         }
     }
 
-    fn set_state(&mut self, i: usize, to: State, reason: Option<String>) {
+    /// Sets an instance's state, recording the change (the hottest path of a step: every update and reset).
+    #[inline(always)]
+    fn set_state(&mut self, i: usize, to: State) {
         let from = self.states[i];
-        self.states[i] = to;
         if from != to {
-            self.events.push(Event {
-                tick: self.stamp,
-                instance: InstanceId(i as u32),
-                node: self.instances[i].node,
-                from,
-                to,
-                reason,
-            });
+            self.states[i] = to;
+            self.push_event(i, from, to, None);
         }
     }
 
+    fn set_state_with_reason(&mut self, i: usize, to: State, reason: Option<String>) {
+        let from = self.states[i];
+        self.states[i] = to;
+        if from != to {
+            self.push_event(i, from, to, reason);
+        }
+    }
+
+    #[inline(always)]
+    fn push_event(&mut self, i: usize, from: State, to: State, reason: Option<String>) {
+        self.events.push(Event {
+            tick: self.stamp,
+            instance: InstanceId(i as u32),
+            node: self.node_of[i],
+            from,
+            to,
+            reason,
+        });
+    }
+
+    #[inline]
     fn child(&self, i: usize, k: usize) -> usize {
-        self.instances[i].children[k].index()
+        self.kids[self.kid_start[i] as usize + k] as usize
     }
 
+    #[inline]
     fn n_children(&self, i: usize) -> usize {
-        self.instances[i].children.len()
+        (self.kid_start[i + 1] - self.kid_start[i]) as usize
     }
 
+    #[inline]
     fn active(&self, i: usize) -> bool {
         matches!(self.states[i], State::Ready | State::Running)
     }
 
     /// `Node.update`, with the guard-failure catch of the node that carries the guard.
+    #[inline]
     fn update(&mut self, i: usize, lv: &mut dyn Leaves) -> Result<(), Interrupt> {
         if self.states[i].is_resolved() {
             return Ok(());
         }
+        if self.flags[i] != 0 {
+            return self.update_with_attributes(i, lv);
+        }
+        // No guard on the path and no callbacks: only the node's own update, and no guard failure can
+        // unwind to this node (it carries no guard). Leaves, most of a tree, go straight to their update.
+        match self.ops[i] {
+            Op::Action => self.update_action(i, lv),
+            Op::Condition => self.update_condition(i, lv),
+            _ => self.on_update(i, lv),
+        }
+    }
+
+    // Kept out of line so that `update`, run for every node, stays a small function.
+    #[inline(never)]
+    fn update_with_attributes(&mut self, i: usize, lv: &mut dyn Leaves) -> Result<(), Interrupt> {
         match self.update_guarded(i, lv) {
-            Err(Interrupt::Guard { source, succeed }) if source == i => {
+            Err(Interrupt::Guard { source, succeed }) if source as usize == i => {
                 self.abort(i, lv)?;
                 let to = if succeed {
                     State::Succeeded
                 } else {
                     State::Failed
                 };
-                self.set_state(i, to, None);
+                self.set_state(i, to);
                 Ok(())
             }
             r => r,
@@ -332,13 +433,18 @@ impl Executor {
     }
 
     fn update_guarded(&mut self, i: usize, lv: &mut dyn Leaves) -> Result<(), Interrupt> {
-        self.evaluate_guards(i, lv)?;
-        if self.states[i] == State::Ready {
+        let flags = self.flags[i];
+        if flags & HAS_GUARDS != 0 {
+            self.evaluate_guards(i, lv)?;
+        }
+        if flags & HAS_ENTRY != 0 && self.states[i] == State::Ready {
             self.callback(i, Callback::Entry, lv)?;
         }
-        self.callback(i, Callback::Step, lv)?;
+        if flags & HAS_STEP != 0 {
+            self.callback(i, Callback::Step, lv)?;
+        }
         self.on_update(i, lv)?;
-        if self.states[i].is_resolved() {
+        if flags & HAS_EXIT != 0 && self.states[i].is_resolved() {
             let succeeded = self.states[i] == State::Succeeded;
             self.callback(
                 i,
@@ -365,7 +471,7 @@ impl Executor {
                 })?;
                 if value == until {
                     return Err(Interrupt::Guard {
-                        source: g,
+                        source: g as u32,
                         succeed: guard.succeed_on_abort,
                     });
                 }
@@ -407,18 +513,52 @@ impl Executor {
     }
 
     /// `reset`: the node, then its children, back to `Ready`; a running action is told to stop.
+    ///
+    /// Instances are numbered in pre-order, so the subtree is the range `i..subtree_end[i]`, and walking it
+    /// in order visits nodes exactly as the recursive reset does (a node, then its children in order).
     fn reset_node(&mut self, i: usize, lv: &mut dyn Leaves) {
-        let was = self.states[i];
-        self.set_state(i, State::Ready, None);
-        if was == State::Running && self.ops[i] == Op::Action {
-            if let NodeKind::Action(call) = &self.instances[i].kind {
-                lv.abort(&self.ctx(i, false), call);
+        let end = self.subtree_end[i] as usize;
+        // Borrow the tables once (the loop would otherwise reload them after every event it records).
+        let Executor {
+            instances,
+            ops,
+            node_of,
+            states,
+            work,
+            events,
+            tick,
+            stamp,
+            ..
+        } = self;
+        let (ops, node_of) = (&ops[i..end], &node_of[i..end]);
+        for (k, state) in states[i..end].iter_mut().enumerate() {
+            let was = *state;
+            if was != State::Ready {
+                *state = State::Ready;
+                events.push(Event {
+                    tick: *stamp,
+                    instance: InstanceId((i + k) as u32),
+                    node: node_of[k],
+                    from: was,
+                    to: State::Ready,
+                    reason: None,
+                });
+                if was == State::Running && ops[k] == Op::Action {
+                    if let NodeKind::Action(call) = &instances[i + k].kind {
+                        let ctx = LeafCtx {
+                            tick: *tick,
+                            instance: InstanceId((i + k) as u32),
+                            node: node_of[k],
+                            first: false,
+                        };
+                        lv.abort(&ctx, call);
+                    }
+                }
             }
-        }
-        self.work[i].count = 0;
-        for k in 0..self.n_children(i) {
-            let c = self.child(i, k);
-            self.reset_node(c, lv);
+            // Only repeat and retry nodes keep a count (and their working data is a cache line each).
+            if matches!(ops[k], Op::Repeat | Op::Retry) {
+                work[i + k].count = 0;
+            }
         }
     }
 
@@ -429,7 +569,7 @@ impl Executor {
                 if self.active(c) {
                     self.update(c, lv)?;
                 }
-                self.set_state(i, self.states[c], None);
+                self.set_state(i, self.states[c]);
             }
             Op::Flip | Op::Succeed | Op::Fail => {
                 let c = self.child(i, 0);
@@ -444,54 +584,58 @@ impl Executor {
                     (Op::Succeed, _) => State::Succeeded,
                     _ => State::Failed,
                 };
-                self.set_state(i, to, None);
+                self.set_state(i, to);
             }
             Op::Sequence | Op::Selector => self.update_ordered(i, lv)?,
             Op::Parallel | Op::Race | Op::All => self.update_concurrent(i, lv)?,
             Op::Lotto => self.update_lotto(i, lv)?,
             Op::Repeat | Op::Retry => self.update_loop(i, lv)?,
             Op::Action => self.update_action(i, lv)?,
-            Op::Condition => {
-                let NodeKind::Condition(call) = &self.instances[i].kind else {
-                    return Ok(());
-                };
-                let ok = lv.condition(&self.ctx(i, true), call).map_err(|m| {
-                    err(i, format!("condition function '{}' threw: {m}", call.name))
-                })?;
-                let to = if ok { State::Succeeded } else { State::Failed };
-                self.set_state(i, to, None);
-            }
+            Op::Condition => self.update_condition(i, lv)?,
             Op::Wait => self.update_wait(i, lv)?,
         }
         Ok(())
     }
 
+    #[inline(never)]
+    fn update_condition(&mut self, i: usize, lv: &mut dyn Leaves) -> Result<(), Interrupt> {
+        let NodeKind::Condition(call) = &self.instances[i].kind else {
+            return Ok(());
+        };
+        let ok = lv
+            .condition(&self.ctx(i, true), call)
+            .map_err(|m| err(i, format!("condition function '{}' threw: {m}", call.name)))?;
+        let to = if ok { State::Succeeded } else { State::Failed };
+        self.set_state(i, to);
+        Ok(())
+    }
+
     /// Sequence and selector: children in order, skipping resolved ones; a running child stops the step.
     fn update_ordered(&mut self, i: usize, lv: &mut dyn Leaves) -> Result<(), Interrupt> {
-        let n = self.n_children(i);
+        let (first, n) = (self.kid_start[i] as usize, self.n_children(i));
         let (go_on, stop) = if self.ops[i] == Op::Sequence {
             (State::Succeeded, State::Failed)
         } else {
             (State::Failed, State::Succeeded)
         };
         for k in 0..n {
-            let c = self.child(i, k);
+            let c = self.kids[first + k] as usize;
             if self.active(c) {
                 self.update(c, lv)?;
             }
             match self.states[c] {
                 s if s == go_on => {
                     if k == n - 1 {
-                        self.set_state(i, go_on, None);
+                        self.set_state(i, go_on);
                         return Ok(());
                     }
                 }
                 s if s == stop => {
-                    self.set_state(i, stop, None);
+                    self.set_state(i, stop);
                     return Ok(());
                 }
                 State::Running => {
-                    self.set_state(i, State::Running, None);
+                    self.set_state(i, State::Running);
                     return Ok(());
                 }
                 _ => return Err(err(i, "child node was not in an expected state.".into())),
@@ -502,19 +646,21 @@ impl Executor {
 
     /// Parallel, race and all: every unresolved child is updated each step.
     fn update_concurrent(&mut self, i: usize, lv: &mut dyn Leaves) -> Result<(), Interrupt> {
-        let n = self.n_children(i);
-        for k in 0..n {
-            let c = self.child(i, k);
+        let (first, n) = (self.kid_start[i] as usize, self.n_children(i));
+        for k in first..first + n {
+            let c = self.kids[k] as usize;
             if self.active(c) {
                 self.update(c, lv)?;
             }
         }
-        let count = |s: State| {
-            (0..n)
-                .filter(|&k| self.states[self.child(i, k)] == s)
-                .count()
-        };
-        let (succeeded, failed) = (count(State::Succeeded), count(State::Failed));
+        let (mut succeeded, mut failed) = (0, 0);
+        for &c in &self.kids[first..first + n] {
+            match self.states[c as usize] {
+                State::Succeeded => succeeded += 1,
+                State::Failed => failed += 1,
+                _ => {}
+            }
+        }
         let decided = match self.ops[i] {
             Op::Parallel if failed > 0 => Some((State::Failed, true)),
             Op::Parallel if succeeded == n => Some((State::Succeeded, false)),
@@ -532,7 +678,7 @@ impl Executor {
         };
         match decided {
             Some((to, abort_running)) => {
-                self.set_state(i, to, None);
+                self.set_state(i, to);
                 if abort_running {
                     for k in 0..n {
                         let c = self.child(i, k);
@@ -542,7 +688,7 @@ impl Executor {
                     }
                 }
             }
-            None => self.set_state(i, State::Running, None),
+            None => self.set_state(i, State::Running),
         }
         Ok(())
     }
@@ -588,7 +734,7 @@ impl Executor {
         if self.active(c) {
             self.update(c, lv)?;
         }
-        self.set_state(i, self.states[c], None);
+        self.set_state(i, self.states[c]);
         Ok(())
     }
 
@@ -615,22 +761,23 @@ impl Executor {
         let w = self.work[i];
         let can = w.target.is_none_or(|t| (w.count as f64) < t);
         if !can {
-            self.set_state(i, done_on_exhausted(repeat), None);
+            self.set_state(i, done_on_exhausted(repeat));
             return Ok(());
         }
-        self.set_state(i, State::Running, None);
+        self.set_state(i, State::Running);
         if self.states[c] == again_on {
             self.reset_node(c, lv);
         }
         self.update(c, lv)?;
         if self.states[c] == done_on {
-            self.set_state(i, done_on, None);
+            self.set_state(i, done_on);
         } else if self.states[c] == again_on {
             self.work[i].count += 1;
         }
         Ok(())
     }
 
+    #[inline(never)]
     fn update_action(&mut self, i: usize, lv: &mut dyn Leaves) -> Result<(), Interrupt> {
         let first = self.states[i] == State::Ready;
         let ctx = self.ctx(i, first);
@@ -641,10 +788,12 @@ impl Executor {
             .action(&ctx, call)
             .map_err(|m| err(i, format!("action function '{}' threw: {m}", call.name)))?;
         match status {
-            LeafStatus::Running => self.set_state(i, State::Running, None),
-            LeafStatus::Succeeded => self.set_state(i, State::Succeeded, None),
-            LeafStatus::Failed => self.set_state(i, State::Failed, None),
-            LeafStatus::FailedWith(reason) => self.set_state(i, State::Failed, Some(reason)),
+            LeafStatus::Running => self.set_state(i, State::Running),
+            LeafStatus::Succeeded => self.set_state(i, State::Succeeded),
+            LeafStatus::Failed => self.set_state(i, State::Failed),
+            LeafStatus::FailedWith(reason) => {
+                self.set_state_with_reason(i, State::Failed, Some(reason))
+            }
         }
         Ok(())
     }
@@ -657,7 +806,7 @@ impl Executor {
             };
             self.work[i].waited = 0.0;
             self.work[i].total = draw_count(duration, &mut self.random);
-            self.set_state(i, State::Running, None);
+            self.set_state(i, State::Running);
         }
         let Some(total) = self.work[i].total else {
             return Ok(());
@@ -671,7 +820,7 @@ impl Executor {
         }
         self.work[i].waited += dt * 1000.0;
         if self.work[i].waited >= total {
-            self.set_state(i, State::Succeeded, None);
+            self.set_state(i, State::Succeeded);
         }
         Ok(())
     }

@@ -9,6 +9,15 @@ use crate::tree::{
     Arg, Attributes, Call, Count, Family, Guard, Node, NodeId, NodeKind, Span, Tree,
 };
 
+/// What follows a node's own arguments: attributes and `{` (composites, decorators, roots), attributes only
+/// (leaves), or nothing (branches).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Tail {
+    Block,
+    Leaf,
+    Bare,
+}
+
 /// An argument as written, before the node decides what it accepts.
 #[derive(Debug, Clone)]
 enum RawArg {
@@ -23,6 +32,15 @@ struct Parser<'a> {
     toks: Vec<Token<'a>>,
     pos: usize,
     tree: Tree,
+    /// The byte offsets of the text's newlines.
+    newlines: Vec<usize>,
+    /// Where the last node's line and column were computed (byte offset, newlines before it, column), so
+    /// spans are found with a running count instead of rescanning the text from the start for every node.
+    cursor: (usize, usize, u32),
+    /// A reusable buffer for argument lists.
+    arg_buf: Vec<(RawArg, usize)>,
+    /// Whether any branch node was read (otherwise there are no references to follow).
+    has_branches: bool,
 }
 
 /// The largest count Mistreevous represents exactly (2^53).
@@ -30,12 +48,16 @@ const MAX_COUNT: f64 = 9_007_199_254_740_992.0;
 
 /// Parses an MDSL definition; see the module docs for what is checked.
 pub fn parse(text: &str) -> Result<Tree, ParseError> {
-    let toks = tokenise(text)?;
+    let lexed = tokenise(text)?;
     let mut p = Parser {
         text,
-        toks,
+        toks: lexed.tokens,
+        newlines: lexed.newlines,
         pos: 0,
         tree: Tree::new(),
+        cursor: (0, 0, 1),
+        arg_buf: Vec::new(),
+        has_branches: false,
     };
     p.check_scopes()?;
     p.nodes()?;
@@ -52,6 +74,25 @@ impl<'a> Parser<'a> {
             .unwrap_or(self.text.len());
         let (l, c) = line_col(self.text, offset);
         ParseError::new(l, c, msg)
+    }
+
+    /// `line_col(self.text, offset)`, counted on from the previous call when `offset` lies after it.
+    fn line_col_at(&mut self, offset: usize) -> (u32, u32) {
+        let (at, before, col) = self.cursor;
+        if offset < at || offset > self.text.len() || !self.text.is_char_boundary(offset) {
+            return line_col(self.text, offset);
+        }
+        let mut k = before;
+        while self.newlines.get(k).is_some_and(|&nl| nl < offset) {
+            k += 1;
+        }
+        let col = if k == before {
+            col + count_chars(&self.text[at..offset])
+        } else {
+            1 + count_chars(&self.text[self.newlines[k - 1] + 1..offset])
+        };
+        self.cursor = (offset, k, col);
+        (k as u32 + 1, col)
     }
 
     fn err_node(&self, id: NodeId, msg: impl Into<String>) -> ParseError {
@@ -96,42 +137,55 @@ impl<'a> Parser<'a> {
     }
 
     fn nodes(&mut self) -> Result<(), ParseError> {
-        let mut stack: Vec<NodeId> = Vec::new();
+        // The open nodes, each with its family and where its children start in `kids`: the children of open
+        // nodes are collected there and handed to the node, in one allocation of the right size, when it
+        // closes.
+        let mut stack: Vec<(NodeId, Family, usize)> = Vec::new();
+        let mut kids: Vec<NodeId> = Vec::new();
         while self.pos < self.toks.len() {
             let at = self.pos;
             let tok = &self.toks[at];
             if tok.is('}') {
                 self.pos += 1;
-                let Some(id) = stack.pop() else {
+                let Some((id, _, first)) = stack.pop() else {
                     return Err(self.err_at(at, "unexpected '}' outside of any node"));
                 };
                 let end = self.toks[at].end;
-                if let Some(span) = self.tree.get_mut(id).and_then(|n| n.span.as_mut()) {
-                    span.end = end;
+                let children: Vec<NodeId> = kids.drain(first..).collect();
+                if let Some(n) = self.tree.get_mut(id) {
+                    n.children = children;
+                    if let Some(span) = n.span.as_mut() {
+                        span.end = end;
+                    }
                 }
                 self.validate_popped(id)?;
                 continue;
             }
-            let keyword = match &tok.kind {
-                TokKind::Word(w) => w.to_ascii_lowercase(),
+            let keyword = match tok.kind {
+                TokKind::Word(w) => node_keyword(w),
                 _ => return Err(self.err_at(at, format!("unexpected token: {}", tok.text()))),
             };
             self.pos += 1;
-            let node = match keyword.as_str() {
-                "root" => self.root_node()?,
-                "succeed" => self.block_node(NodeKind::Succeed)?,
-                "fail" => self.block_node(NodeKind::Fail)?,
-                "flip" => self.block_node(NodeKind::Flip)?,
-                "sequence" => self.block_node(NodeKind::Sequence)?,
-                "selector" => self.block_node(NodeKind::Selector)?,
-                "parallel" => self.block_node(NodeKind::Parallel)?,
-                "race" => self.block_node(NodeKind::Race)?,
-                "all" => self.block_node(NodeKind::All)?,
-                "repeat" | "retry" => self.counted_node(&keyword)?,
-                "lotto" => self.lotto_node()?,
-                "action" | "condition" => self.call_node(&keyword)?,
-                "wait" => self.wait_node()?,
-                "branch" => self.branch_node()?,
+            // The node's own arguments, then (all but branches) its attributes, then (composites and
+            // decorators) its opening brace. The node is built once, at the end: nodes are large to move.
+            let (kind, tail) = match keyword {
+                "root" => (self.root_kind()?, Tail::Block),
+                "succeed" => (NodeKind::Succeed, Tail::Block),
+                "fail" => (NodeKind::Fail, Tail::Block),
+                "flip" => (NodeKind::Flip, Tail::Block),
+                "sequence" => (NodeKind::Sequence, Tail::Block),
+                "selector" => (NodeKind::Selector, Tail::Block),
+                "parallel" => (NodeKind::Parallel, Tail::Block),
+                "race" => (NodeKind::Race, Tail::Block),
+                "all" => (NodeKind::All, Tail::Block),
+                "repeat" | "retry" => (self.counted_kind(keyword)?, Tail::Block),
+                "lotto" => (self.lotto_kind()?, Tail::Block),
+                "action" | "condition" => (self.call_kind(keyword)?, Tail::Leaf),
+                "wait" => (self.wait_kind()?, Tail::Leaf),
+                "branch" => {
+                    self.has_branches = true;
+                    (self.branch_kind()?, Tail::Bare)
+                }
                 _ => {
                     return Err(self.err_at(
                         at,
@@ -139,46 +193,59 @@ impl<'a> Parser<'a> {
                     ))
                 }
             };
-            let (l, c) = line_col(self.text, self.toks[at].start);
+            let attrs = match tail {
+                Tail::Bare => Attributes::default(),
+                Tail::Leaf | Tail::Block => self.attributes()?,
+            };
+            if tail == Tail::Block {
+                self.expect_open()?;
+            }
+            let (l, c) = self.line_col_at(self.toks[at].start);
             let end = self.toks[self.pos - 1].end;
-            let mut node = node;
-            node.span = Some(Span {
-                line: l,
-                col: c,
-                start: self.toks[at].start,
-                end,
-            });
-            let is_root = matches!(node.kind, NodeKind::Root { .. });
-            let family = node.kind.family();
-            if is_root {
+            let is_root = matches!(kind, NodeKind::Root { .. });
+            let family = kind.family();
+            let parent = if is_root {
                 if !stack.is_empty() {
                     return Err(self.err_at(at, "a root node cannot be the child of another node"));
                 }
-                let id = self.tree.alloc(node);
-                self.tree.add_root(id);
-                stack.push(id);
-                continue;
-            }
-            let Some(&parent) = stack.last() else {
-                return Err(self.err_at(at, "expected root node at base of definition"));
+                None
+            } else {
+                let Some(&(parent, parent_family, first)) = stack.last() else {
+                    return Err(self.err_at(at, "expected root node at base of definition"));
+                };
+                if parent_family == Family::Decorator && kids.len() > first {
+                    return Err(self.err_at(
+                        at,
+                        format!(
+                            "a decorator node must only have a single child node ('{}' already has one)",
+                            self.tree.node(parent).kind.keyword()
+                        ),
+                    ));
+                }
+                Some(parent)
             };
-            let p = self.tree.node(parent);
-            if p.kind.family() == Family::Decorator && !p.children.is_empty() {
-                return Err(self.err_at(
-                    at,
-                    format!(
-                        "a decorator node must only have a single child node ('{}' already has one)",
-                        p.kind.keyword()
-                    ),
-                ));
+            let id = self.tree.alloc(Node {
+                kind,
+                attrs,
+                children: Vec::new(),
+                parent,
+                span: Some(Span {
+                    line: l,
+                    col: c,
+                    start: self.toks[at].start,
+                    end,
+                }),
+            });
+            if is_root {
+                self.tree.add_root(id);
+            } else {
+                kids.push(id);
             }
-            let id = self.tree.alloc(node);
-            self.tree.attach(parent, id);
             if family != Family::Leaf {
-                stack.push(id);
+                stack.push((id, family, kids.len()));
             }
         }
-        if let Some(&open) = stack.last() {
+        if let Some(&(open, _, _)) = stack.last() {
             return Err(self.err_node(open, "unexpected end of definition: node is not closed"));
         }
         Ok(())
@@ -219,17 +286,24 @@ impl<'a> Parser<'a> {
 
     /// Reads `[a, b, ...]` or `(a, b, ...)` if one opens here; returns the arguments with token indices.
     fn args(&mut self) -> Result<Vec<(RawArg, usize)>, ParseError> {
+        let mut out = Vec::new();
+        self.args_into(&mut out)?;
+        Ok(out)
+    }
+
+    /// [`Parser::args`], appending to `out` (which the caller clears), so that a buffer can be reused.
+    fn args_into(&mut self, out: &mut Vec<(RawArg, usize)>) -> Result<(), ParseError> {
         let close = match self.toks.get(self.pos) {
             Some(t) if t.is('[') => ']',
             Some(t) if t.is('(') => ')',
-            _ => return Ok(Vec::new()),
+            _ => return Ok(()),
         };
         self.pos += 1;
         let first = self.pos;
         while self.pos < self.toks.len() && !self.toks[self.pos].is(close) {
             self.pos += 1;
         }
-        let mut out = Vec::new();
+        out.reserve((self.pos - first).div_ceil(2));
         for i in first..self.pos {
             let t = &self.toks[i];
             if (i - first).is_multiple_of(2) {
@@ -251,7 +325,7 @@ impl<'a> Parser<'a> {
             ));
         }
         self.pos += 1;
-        Ok(out)
+        Ok(())
     }
 
     fn expect_open(&mut self) -> Result<(), ParseError> {
@@ -274,12 +348,11 @@ impl<'a> Parser<'a> {
     fn attributes(&mut self) -> Result<Attributes, ParseError> {
         let mut attrs = Attributes::default();
         while let Some(TokKind::Word(w)) = self.toks.get(self.pos).map(|t| &t.kind) {
-            let name = w.to_ascii_lowercase();
-            if !matches!(name.as_str(), "while" | "until" | "entry" | "exit" | "step") {
+            let Some(name) = attribute_keyword(w) else {
                 break;
-            }
+            };
             let at = self.pos;
-            let taken = match name.as_str() {
+            let taken = match name {
                 "while" => attrs.while_.is_some(),
                 "until" => attrs.until.is_some(),
                 "entry" => attrs.entry.is_some(),
@@ -313,12 +386,12 @@ impl<'a> Parser<'a> {
                     ))
                 }
             };
-            let mut call_args = Vec::new();
+            let mut call_args = Vec::with_capacity(it.len());
             for (a, i) in it {
-                call_args.push(self.value_arg(a, i, "attribute")?);
+                call_args.push(self.value_arg(a, i, "attribute", "")?);
             }
             let call = Call::new(call_name, call_args);
-            match name.as_str() {
+            match name {
                 "while" | "until" => {
                     let mut succeed_on_abort = false;
                     if self.toks.get(self.pos).is_some_and(|t| t.is_word("then")) {
@@ -362,35 +435,26 @@ impl<'a> Parser<'a> {
         Ok(attrs)
     }
 
-    fn value_arg(&self, a: RawArg, i: usize, what: &str) -> Result<Arg, ParseError> {
+    /// The argument as a value; `what` and `suffix` name, in the error, what it is an argument of.
+    fn value_arg(&self, a: RawArg, i: usize, what: &str, suffix: &str) -> Result<Arg, ParseError> {
         match a {
             RawArg::Value(v) => Ok(v),
             RawArg::NonInteger(n) => Ok(Arg::Number(n)),
             RawArg::Ident(s) => Err(self.err_at(
                 i,
-                format!("invalid {what} argument value '{s}', must be string, number, boolean, agent property reference or null"),
+                format!("invalid {what}{suffix} argument value '{s}', must be string, number, boolean, agent property reference or null"),
             )),
         }
     }
 
-    fn root_node(&mut self) -> Result<Node, ParseError> {
+    fn root_kind(&mut self) -> Result<NodeKind, ParseError> {
         let args = self.args()?;
         let name = match args.as_slice() {
             [] => None,
             [(RawArg::Ident(n), _)] => Some(n.clone()),
             [(_, i), ..] => return Err(self.err_at(*i, "expected single root name argument")),
         };
-        let mut node = Node::new(NodeKind::Root { name });
-        node.attrs = self.attributes()?;
-        self.expect_open()?;
-        Ok(node)
-    }
-
-    fn block_node(&mut self, kind: NodeKind) -> Result<Node, ParseError> {
-        let mut node = Node::new(kind);
-        node.attrs = self.attributes()?;
-        self.expect_open()?;
-        Ok(node)
+        Ok(NodeKind::Root { name })
     }
 
     /// Integer arguments of repeat, retry and wait: `[n]` or `[min, max]`.
@@ -456,8 +520,8 @@ impl<'a> Parser<'a> {
         }
     }
 
-    fn counted_node(&mut self, keyword: &str) -> Result<Node, ParseError> {
-        let kind = if keyword == "repeat" {
+    fn counted_kind(&mut self, keyword: &str) -> Result<NodeKind, ParseError> {
+        Ok(if keyword == "repeat" {
             NodeKind::Repeat {
                 iterations: self.count("repeat node", "iteration counts")?,
             }
@@ -465,11 +529,10 @@ impl<'a> Parser<'a> {
             NodeKind::Retry {
                 attempts: self.count("retry node", "attempt counts")?,
             }
-        };
-        self.block_node(kind)
+        })
     }
 
-    fn lotto_node(&mut self) -> Result<Node, ParseError> {
+    fn lotto_kind(&mut self) -> Result<NodeKind, ParseError> {
         let args = self.args()?;
         let mut weights = Vec::new();
         for (a, i) in &args {
@@ -490,13 +553,27 @@ impl<'a> Parser<'a> {
         } else {
             Some(weights)
         };
-        self.block_node(NodeKind::Lotto { weights })
+        Ok(NodeKind::Lotto { weights })
     }
 
-    fn call_node(&mut self, keyword: &str) -> Result<Node, ParseError> {
+    fn call_kind(&mut self, keyword: &str) -> Result<NodeKind, ParseError> {
+        // Actions and conditions are most of a tree: their argument lists share one buffer.
+        let mut args = std::mem::take(&mut self.arg_buf);
+        args.clear();
+        let kind = self.call_kind_with(keyword, &mut args);
+        args.clear();
+        self.arg_buf = args;
+        kind
+    }
+
+    fn call_kind_with(
+        &mut self,
+        keyword: &str,
+        args: &mut Vec<(RawArg, usize)>,
+    ) -> Result<NodeKind, ParseError> {
         let at = self.pos;
-        let args = self.args()?;
-        let mut it = args.into_iter();
+        self.args_into(args)?;
+        let mut it = args.drain(..);
         let name = match it.next() {
             Some((RawArg::Ident(n), _)) => n,
             Some((_, i)) => {
@@ -506,35 +583,30 @@ impl<'a> Parser<'a> {
                 return Err(self.err_at(at, format!("expected {keyword} name identifier argument")))
             }
         };
-        let mut call_args = Vec::new();
+        let mut call_args = Vec::with_capacity(it.len());
         for (a, i) in it {
-            call_args.push(self.value_arg(a, i, &format!("{keyword} node"))?);
+            call_args.push(self.value_arg(a, i, keyword, " node")?);
         }
         let call = Call::new(name, call_args);
-        let kind = if keyword == "action" {
+        Ok(if keyword == "action" {
             NodeKind::Action(call)
         } else {
             NodeKind::Condition(call)
-        };
-        let mut node = Node::new(kind);
-        node.attrs = self.attributes()?;
-        Ok(node)
+        })
     }
 
-    fn wait_node(&mut self) -> Result<Node, ParseError> {
+    fn wait_kind(&mut self) -> Result<NodeKind, ParseError> {
         let duration = self.count("wait node", "durations")?;
-        let mut node = Node::new(NodeKind::Wait { duration });
-        node.attrs = self.attributes()?;
-        Ok(node)
+        Ok(NodeKind::Wait { duration })
     }
 
-    fn branch_node(&mut self) -> Result<Node, ParseError> {
+    fn branch_kind(&mut self) -> Result<NodeKind, ParseError> {
         let at = self.pos;
         let args = self.args()?;
         match args.as_slice() {
-            [(RawArg::Ident(r), _)] => Ok(Node::new(NodeKind::Branch {
+            [(RawArg::Ident(r), _)] => Ok(NodeKind::Branch {
                 reference: r.clone(),
-            })),
+            }),
             [(_, i), ..] => Err(self.err_at(*i, "expected single branch name argument")),
             [] => Err(self.err_at(at, "expected single branch name argument")),
         }
@@ -568,6 +640,10 @@ impl<'a> Parser<'a> {
                 }
                 seen.push(n);
             }
+        }
+        if !self.has_branches {
+            // Nothing to follow: skip walking the whole tree.
+            return Ok(());
         }
         self.follow_refs(mains[0], &mut Vec::new())
     }
@@ -614,6 +690,53 @@ fn root_name(tree: &Tree, id: NodeId) -> Option<String> {
     match &tree.node(id).kind {
         NodeKind::Root { name } => name.clone(),
         _ => None,
+    }
+}
+
+/// The node keyword `w` names, ignoring ASCII case, as its lowercase spelling (`w` itself, unchanged,
+/// when it names none: the caller reports it).
+fn node_keyword(w: &str) -> &str {
+    static KEYWORDS: [&str; 16] = [
+        "action",
+        "condition",
+        "sequence",
+        "selector",
+        "parallel",
+        "race",
+        "all",
+        "lotto",
+        "repeat",
+        "retry",
+        "flip",
+        "succeed",
+        "fail",
+        "wait",
+        "branch",
+        "root",
+    ];
+    KEYWORDS
+        .iter()
+        .find(|k| k.eq_ignore_ascii_case(w))
+        .copied()
+        .unwrap_or(w)
+}
+
+/// The attribute keyword `w` names, ignoring ASCII case, as its lowercase spelling.
+fn attribute_keyword(w: &str) -> Option<&'static str> {
+    static KEYWORDS: [&str; 5] = ["while", "until", "entry", "exit", "step"];
+    // No attribute keyword is shorter than 4 or longer than 5 characters: most words are ruled out at once.
+    if !(4..=5).contains(&w.len()) {
+        return None;
+    }
+    KEYWORDS.iter().find(|k| k.eq_ignore_ascii_case(w)).copied()
+}
+
+/// The number of characters in `s`.
+fn count_chars(s: &str) -> u32 {
+    if s.is_ascii() {
+        s.len() as u32
+    } else {
+        s.chars().count() as u32
     }
 }
 
