@@ -1,6 +1,8 @@
 //! MDSL parser and printer: positions, errors, canonical layout and generated round trips.
 
-use bt_builder::format::mdsl::{encode_string, parse, print, unprintable};
+use bt_builder::format::mdsl::{
+    encode_string, parse, print, unprintable, ATTRIBUTE_KEYWORDS, NODE_KEYWORDS,
+};
 use bt_builder::tree::{Arg, Attributes, Call, Count, Guard, Node, NodeId, NodeKind, Tree};
 use proptest::prelude::*;
 
@@ -278,37 +280,11 @@ enum Gen {
 
 fn name() -> impl Strategy<Value = String> {
     "[A-Za-z_][A-Za-z0-9_]{0,6}".prop_filter("keywords are not names", |s| {
-        ![
-            "root",
-            "sequence",
-            "selector",
-            "parallel",
-            "race",
-            "all",
-            "lotto",
-            "repeat",
-            "retry",
-            "flip",
-            "succeed",
-            "fail",
-            "action",
-            "condition",
-            "wait",
-            "branch",
-            "while",
-            "until",
-            "entry",
-            "exit",
-            "step",
-            "then",
-            "null",
-            "true",
-            "false",
-            "Infinity",
-            "NaN",
-        ]
-        .iter()
-        .any(|k| k.eq_ignore_ascii_case(s))
+        let reserved = NODE_KEYWORDS
+            .iter()
+            .chain(ATTRIBUTE_KEYWORDS.iter())
+            .chain(["null", "true", "false", "Infinity", "NaN"].iter());
+        !reserved.into_iter().any(|k| k.eq_ignore_ascii_case(s))
     })
 }
 

@@ -1,5 +1,6 @@
 //! MDSL syntax highlighting for the text editor, with the parser's and verifier's findings underlined.
 
+use crate::format::mdsl::{ATTRIBUTE_KEYWORDS, NODE_KEYWORDS};
 use egui::text::{LayoutJob, TextFormat};
 use egui::{Color32, FontId, Stroke};
 
@@ -13,26 +14,6 @@ pub struct Mark {
     /// Red (error) or amber (warning).
     pub error: bool,
 }
-
-const KEYWORDS: [&str; 16] = [
-    "root",
-    "sequence",
-    "selector",
-    "parallel",
-    "race",
-    "all",
-    "lotto",
-    "repeat",
-    "retry",
-    "flip",
-    "succeed",
-    "fail",
-    "action",
-    "condition",
-    "wait",
-    "branch",
-];
-const ATTRIBUTES: [&str; 7] = ["while", "until", "entry", "exit", "step", "then", "null"];
 
 #[derive(Clone, Copy, PartialEq)]
 enum Class {
@@ -106,9 +87,12 @@ fn classify(text: &str) -> Vec<Class> {
                 && !word.starts_with(|c: char| c.is_ascii_digit() || c == '-' || c == '$')
             {
                 Class::Name
-            } else if KEYWORDS.contains(&lower.as_str()) {
+            } else if NODE_KEYWORDS.contains(&lower.as_str()) {
                 Class::Keyword
-            } else if ATTRIBUTES.contains(&lower.as_str()) || word == "true" || word == "false" {
+            } else if (ATTRIBUTE_KEYWORDS.contains(&lower.as_str()) || lower == "null")
+                || word == "true"
+                || word == "false"
+            {
                 Class::Attribute
             } else if word.starts_with(|c: char| c.is_ascii_digit() || c == '-' || c == '.') {
                 Class::Number

@@ -8,3 +8,26 @@ mod printer;
 pub use lexer::{encode_string, js_number, JsNumber};
 pub use parser::parse;
 pub use printer::{node_head, print, print_subtree, unprintable};
+
+/// The node keywords of MDSL (case-insensitive in definitions), for highlighters and name checks.
+pub const NODE_KEYWORDS: [&str; 16] = [
+    "root",
+    "sequence",
+    "selector",
+    "parallel",
+    "race",
+    "all",
+    "lotto",
+    "repeat",
+    "retry",
+    "flip",
+    "succeed",
+    "fail",
+    "action",
+    "condition",
+    "wait",
+    "branch",
+];
+
+/// The attribute keywords of MDSL (`while`, `until`, `entry`, `exit`, `step`) and the `then` of guards.
+pub const ATTRIBUTE_KEYWORDS: [&str; 6] = ["while", "until", "entry", "exit", "step", "then"];
