@@ -123,7 +123,7 @@ pub fn tokenise(text: &str) -> Result<Lexed<'_>, ParseError> {
     let mut out = Vec::with_capacity(text.len() / 8);
     // Every byte is looked at below except inside words, which never hold a '\n' (comments are scanned
     // for theirs), so this finds them all.
-    let mut newlines = Vec::with_capacity(text.len() / 32);
+    let mut newlines = Vec::with_capacity(text.len() / 64);
     let mut comments = Comments::new(text);
     let mut i = 0;
     let err = |at: usize, msg: &str| {

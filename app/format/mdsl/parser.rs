@@ -714,6 +714,13 @@ fn node_keyword(w: &str) -> &str {
         "branch",
         "root",
     ];
+    // Keywords are almost always written in lowercase: look for that first.
+    if let Some(k) = KEYWORDS.iter().find(|&&k| k == w) {
+        return k;
+    }
+    if !w.bytes().any(|b| b.is_ascii_uppercase()) {
+        return w;
+    }
     KEYWORDS
         .iter()
         .find(|k| k.eq_ignore_ascii_case(w))
@@ -726,6 +733,12 @@ fn attribute_keyword(w: &str) -> Option<&'static str> {
     static KEYWORDS: [&str; 5] = ["while", "until", "entry", "exit", "step"];
     // No attribute keyword is shorter than 4 or longer than 5 characters: most words are ruled out at once.
     if !(4..=5).contains(&w.len()) {
+        return None;
+    }
+    if let Some(k) = KEYWORDS.iter().find(|&&k| k == w) {
+        return Some(k);
+    }
+    if !w.bytes().any(|b| b.is_ascii_uppercase()) {
         return None;
     }
     KEYWORDS.iter().find(|k| k.eq_ignore_ascii_case(w)).copied()
