@@ -123,7 +123,7 @@ impl BtApp {
         } else {
             super::session::load()
         };
-        let mut status = String::from("Ready: the cafe demo. Press Play to run the tree.");
+        let mut status = String::new();
         let scene_dir = start
             .scene
             .clone()
@@ -151,6 +151,12 @@ impl BtApp {
                 }
                 Err(e) => status = format!("Could not read {}: {e}", p.display()),
             }
+        }
+        if status.is_empty() {
+            status = format!(
+                "Ready: the {} scene. Press Play to run the tree.",
+                scene.name
+            );
         }
         let mut doc = Document::new(scene, scene_dir, tree_text);
         doc.tree_path = tree_path;
