@@ -9,8 +9,11 @@ pub use lexer::{encode_string, js_number, JsNumber};
 pub use parser::parse;
 pub use printer::{node_head, print, print_subtree, unprintable};
 
-/// The node keywords of MDSL (case-insensitive in definitions), for highlighters and name checks.
+/// The node keywords of MDSL (case-insensitive in definitions), for the parser, highlighters and name
+/// checks; the most frequent first, as the parser searches them in order.
 pub const NODE_KEYWORDS: [&str; 16] = [
+    "action",
+    "condition",
     "root",
     "sequence",
     "selector",
@@ -23,8 +26,6 @@ pub const NODE_KEYWORDS: [&str; 16] = [
     "flip",
     "succeed",
     "fail",
-    "action",
-    "condition",
     "wait",
     "branch",
 ];

@@ -696,32 +696,7 @@ fn root_name(tree: &Tree, id: NodeId) -> Option<String> {
 /// The node keyword `w` names, ignoring ASCII case, as its lowercase spelling (`w` itself, unchanged,
 /// when it names none: the caller reports it).
 fn node_keyword(w: &str) -> &str {
-    static KEYWORDS: [&str; 16] = [
-        "action",
-        "condition",
-        "sequence",
-        "selector",
-        "parallel",
-        "race",
-        "all",
-        "lotto",
-        "repeat",
-        "retry",
-        "flip",
-        "succeed",
-        "fail",
-        "wait",
-        "branch",
-        "root",
-    ];
-    // Keywords are almost always written in lowercase: look for that first.
-    if let Some(k) = KEYWORDS.iter().find(|&&k| k == w) {
-        return k;
-    }
-    if !w.bytes().any(|b| b.is_ascii_uppercase()) {
-        return w;
-    }
-    KEYWORDS
+    super::NODE_KEYWORDS
         .iter()
         .find(|k| k.eq_ignore_ascii_case(w))
         .copied()
