@@ -8,6 +8,8 @@
 pub mod actions;
 pub mod exec;
 pub mod format;
+pub mod model;
+pub mod planner;
 pub mod render;
 pub mod robot;
 pub mod scene;
