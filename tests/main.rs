@@ -8,6 +8,8 @@ mod edit;
 mod exec;
 mod json_format;
 mod mdsl;
+mod model;
+mod planner;
 mod render;
 mod robot;
 mod scenarios;

@@ -1,0 +1,1 @@
+//! The model client against a local OpenAI-compatible test server.

@@ -1,0 +1,1 @@
+//! The planner: prompts, reply parsing, the goal-check template, the conversation.
