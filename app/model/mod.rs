@@ -1,9 +1,32 @@
 //! Talking to a vision-language model: OpenAI-compatible chat completions (native and web), and the
 //! recording/replay provider that serves saved replies without a network.
+//!
+//! - [`OpenAiClient`]: chat completions (whole or streamed as server-sent events), transcription and speech
+//!   against an OpenAI-compatible or Azure OpenAI server, with a total time limit, a stall limit, bounded
+//!   retries with backoff on 429/5xx/connection errors, and a reply size limit ([`ClientOptions`]).
+//! - [`Provider`]: what answers requests — a client, a [`ReplayProvider`] over a [`Recording`], or a
+//!   [`RecordingProvider`] that records another provider's exchanges.
+//! - [`spawn`] / [`Call`]: one call in the background (a thread with a small tokio runtime natively,
+//!   the browser's event loop on the web); poll it from a UI, block on it from a CLI, cancel it any time.
+//!
+//! Wire format decisions: a message whose only part is text is sent with a plain string `content`, every
+//! other message with an array of `text` / `image_url` parts (see [`message_json`]).
 
+mod call;
+mod client;
+mod replay;
+mod rt;
+mod sse;
 mod types;
+mod wire;
 
+pub use call::{
+    spawn, spawn_speech, spawn_transcribe, spawn_with_wake, Call, CallEvent, Provider, Wake,
+};
+pub use client::{ClientOptions, OpenAiClient};
+pub use replay::{replay_key, Exchange, Recording, RecordingProvider, ReplayProvider};
 pub use types::{
     base64_decode, base64_encode, ApiKey, ApiKind, ChatReply, ChatRequest, Endpoint, Message,
     ModelError, Part, Role, DEFAULT_AZURE_API_VERSION, DEFAULT_BASE_URL, DEFAULT_MODEL,
 };
+pub use wire::{error_message, message_json, parse_completion, request_json};

@@ -202,6 +202,34 @@ impl Endpoint {
         }
     }
 
+    /// The host of the base URL, lowercased, without port, user info or IPv6 brackets.
+    pub fn host(&self) -> String {
+        let rest = self
+            .base_url
+            .trim()
+            .split_once("://")
+            .map(|(_, r)| r)
+            .unwrap_or(self.base_url.trim());
+        let authority = rest.split(['/', '?', '#']).next().unwrap_or("");
+        let hostport = authority.rsplit('@').next().unwrap_or(authority);
+        let host = if let Some(v6) = hostport.strip_prefix('[') {
+            v6.split(']').next().unwrap_or("")
+        } else {
+            hostport.split(':').next().unwrap_or("")
+        };
+        host.to_ascii_lowercase()
+    }
+
+    /// Whether the server runs on this machine (`localhost`, `127.x.x.x`, `::1`): such a server may be
+    /// called without a key (no authentication header is sent then); any other needs one.
+    pub fn is_local(&self) -> bool {
+        let host = self.host();
+        match host.parse::<std::net::IpAddr>() {
+            Ok(ip) => ip.is_loopback(),
+            Err(_) => host == "localhost" || host.ends_with(".localhost"),
+        }
+    }
+
     /// The endpoint the environment describes: `OPENAI_BASE_URL` (default [`DEFAULT_BASE_URL`]),
     /// `BT_BUILDER_MODEL` (default [`DEFAULT_MODEL`]), `OPENAI_API_KEY`, and for Azure `OPENAI_API_VERSION`.
     /// On the web there is no environment: the defaults, without a key.
@@ -222,7 +250,8 @@ impl Endpoint {
             &var("BT_BUILDER_MODEL").unwrap_or_else(|| DEFAULT_MODEL.into()),
             var("OPENAI_API_KEY").and_then(ApiKey::new),
         );
-        if let (ApiKind::Azure { api_version }, Some(v)) = (&mut e.kind, var("OPENAI_API_VERSION")) {
+        if let (ApiKind::Azure { api_version }, Some(v)) = (&mut e.kind, var("OPENAI_API_VERSION"))
+        {
             *api_version = v;
         }
         e

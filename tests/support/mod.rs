@@ -1,0 +1,9 @@
+//! Test helpers shared by the integration-test modules.
+//!
+//! - [`openai_server`]: a local OpenAI-compatible HTTP server with scripted replies, for the model client,
+//!   the planner and (through its CORS headers) browser tests.
+
+// Each test module uses only part of the helpers.
+#![allow(dead_code)]
+
+pub mod openai_server;
