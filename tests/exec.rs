@@ -785,3 +785,95 @@ fn exec_state_and_event_serde() {
         r#"{"tick":4,"instance":2,"node":9,"from":"running","to":"failed"}"#
     );
 }
+
+/// An agent whose conditions cannot be answered for the first `hold` asks (a visual check waiting for a
+/// model), wrapping the scripted agent.
+struct Slow {
+    inner: Agent,
+    hold: usize,
+}
+
+impl Leaves for Slow {
+    fn action(&mut self, ctx: &LeafCtx, call: &Call) -> Result<LeafStatus, String> {
+        self.inner.action(ctx, call)
+    }
+
+    fn condition(&mut self, ctx: &LeafCtx, call: &Call) -> Result<bool, String> {
+        self.inner.condition(ctx, call)
+    }
+
+    fn condition_ready(&mut self, _ctx: &LeafCtx, _call: &Call) -> bool {
+        if self.hold > 0 {
+            self.hold -= 1;
+            self.inner.log.push("not ready".into());
+            return false;
+        }
+        true
+    }
+
+    fn delta_time(&mut self) -> f64 {
+        self.inner.delta_time()
+    }
+}
+
+#[test]
+fn exec_a_condition_not_ready_suspends_the_step_and_the_next_step_resumes_it() {
+    let text = "root { parallel { wait [250] sequence { action [A] condition [C] action [B] } } }";
+    let agent = || {
+        Agent::new()
+            .act("A", &[LS])
+            .act("B", &[LS])
+            .cond("C", &[true])
+            .dt(0.1)
+    };
+    // Reference: answered at once.
+    let mut sync = exec(text);
+    let mut a = agent();
+    let mut sync_reports: Vec<StepReport> = Vec::new();
+    for _ in 0..4 {
+        sync_reports.push(sync.step(&mut a));
+    }
+    // The same with the condition held back twice.
+    let mut slow = exec(text);
+    let mut b = Slow {
+        inner: agent(),
+        hold: 2,
+    };
+    let first = slow.step(&mut b);
+    assert!(first.suspended, "the step stops at the condition");
+    assert_eq!(first.tick, 1);
+    assert!(slow.is_suspended());
+    let second = slow.step(&mut b);
+    assert!(second.suspended && second.tick == 1, "still the same step");
+    let third = slow.step(&mut b);
+    assert!(!third.suspended);
+    assert_eq!(third.tick, 1, "the resumed step keeps its number");
+    let mut events: Vec<Event> = [first, second, third]
+        .into_iter()
+        .flat_map(|r| r.events)
+        .collect();
+    for _ in 0..3 {
+        let r = slow.step(&mut b);
+        assert!(!r.suspended);
+        events.extend(r.events);
+    }
+    let sync_events: Vec<Event> = sync_reports.into_iter().flat_map(|r| r.events).collect();
+    assert_eq!(
+        events, sync_events,
+        "same state changes as answering at once"
+    );
+    assert_eq!(slow.states(), sync.states());
+    // Every leaf ran once, the wait counted each step's time once (0.1 s per step: done at step 3).
+    let calls: Vec<&str> = b.inner.calls().into_iter().filter(|c| *c != "dt").collect();
+    assert_eq!(
+        calls[..5],
+        ["A", "not ready", "not ready", "?C", "B"],
+        "nothing before the condition runs twice"
+    );
+    let answered: Vec<&str> = calls.into_iter().filter(|c| *c != "not ready").collect();
+    let sync_calls: Vec<&str> = a.calls().into_iter().filter(|c| *c != "dt").collect();
+    assert_eq!(answered, sync_calls);
+    let dts = b.inner.calls().iter().filter(|c| **c == "dt").count();
+    let sync_dts = a.calls().iter().filter(|c| **c == "dt").count();
+    assert_eq!(dts, sync_dts, "no step's time is counted twice");
+}

@@ -133,3 +133,49 @@ fn cups_end_where_physics_puts_them() {
     );
     assert!(w.spilled < 0.01);
 }
+
+/// Runs the cafe tree with a deferring evaluator whose answers come from ground truth after `idle` calls
+/// of `tick` (the model "thinking"); returns the trace.
+fn deferred_trace(idle: usize) -> (String, bt_builder::exec::State, usize) {
+    use bt_builder::sim::{Deferred, GroundTruth};
+    let (setup, tree) = cafe();
+    let mut run = SimRun::new(&setup, &tree, Box::new(Deferred::new("test")), 3).unwrap();
+    let mut answered = 0;
+    loop {
+        let out = run.run_to_end(20_000);
+        let Some(p) = run.waiting().cloned() else {
+            return (
+                run.trace_jsonl(serde_json::json!({"seed": 3})),
+                out.root,
+                answered,
+            );
+        };
+        assert!(
+            !p.scene.primitives.is_empty(),
+            "the view is kept with the question"
+        );
+        let t = run.world().time;
+        for _ in 0..idle {
+            run.tick();
+            assert_eq!(run.world().time, t, "nothing moves while waiting");
+        }
+        let j = GroundTruth::truth(&p.question, run.world());
+        assert!(run.answer(j, None));
+        answered += 1;
+    }
+}
+
+#[test]
+fn a_deferred_evaluator_freezes_the_run_so_waiting_never_changes_the_trace() {
+    let (a, root, n) = deferred_trace(0);
+    let (b, _, m) = deferred_trace(5);
+    assert_eq!(root, State::Succeeded);
+    assert!(n >= 3, "several visual checks were asked: {n}");
+    assert_eq!(n, m);
+    assert_eq!(a, b, "the time an answer takes does not change the run");
+    assert_eq!(
+        a.matches("\"type\":\"vlm\"").count(),
+        n,
+        "answers are in the trace"
+    );
+}

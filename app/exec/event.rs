@@ -56,6 +56,8 @@ pub struct StepReport {
     pub events: Vec<Event>,
     /// The error that stopped the step, if any.
     pub error: Option<StepError>,
+    /// The step stopped at a condition that could not be answered yet; the next step resumes it.
+    pub suspended: bool,
 }
 
 pub(crate) mod node_id {

@@ -66,6 +66,14 @@ pub trait Leaves {
     /// Evaluates the condition `call`, answered at once.
     fn condition(&mut self, ctx: &LeafCtx, call: &Call) -> Result<bool, String>;
 
+    /// Whether the condition (or guard) `call` can be answered now. False suspends the step at this node
+    /// until the caller steps again (a visual check waiting for a model's answer); see
+    /// [`Executor::step`](super::Executor::step). Defaults to true: Mistreevous answers conditions at once.
+    fn condition_ready(&mut self, ctx: &LeafCtx, call: &Call) -> bool {
+        let _ = (ctx, call);
+        true
+    }
+
     /// Evaluates the condition function of a `while`/`until` guard (the raw function result: the executor
     /// inverts it for `until`). Defaults to [`Leaves::condition`], as Mistreevous looks guards up among the
     /// same agent functions.

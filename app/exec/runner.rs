@@ -87,13 +87,21 @@ struct Work {
     waited: f64,
     /// Lotto: the child drawn when it started.
     selected: Option<usize>,
+    /// Wait: the last step whose delta time was added, so a resumed step does not add it twice.
+    credited: u64,
 }
 
 /// Why an update stopped early: a guard failed (unwinds to the node that carries it) or an error.
 enum Interrupt {
-    Guard { source: u32, succeed: bool },
+    Guard {
+        source: u32,
+        succeed: bool,
+    },
     // Boxed so that an update's `Result` stays two words (errors are rare; every update returns one).
     Error(Box<StepError>),
+    /// A condition or guard cannot be answered yet ([`Leaves::condition_ready`]): the step stops here and
+    /// the next call to [`Executor::step`] resumes it.
+    Suspend,
 }
 
 /// Runs a tree step by step with Mistreevous 4.3.1 semantics; see the [module docs](super).
@@ -123,6 +131,8 @@ pub struct Executor {
     tick: u64,
     stamp: u64,
     events: Vec<Event>,
+    /// The last step stopped at a condition that could not be answered yet; the next step resumes it.
+    suspended: bool,
 }
 
 /// [`Executor::flags`]: the instance or one of its ancestors carries a guard.
@@ -230,19 +240,31 @@ impl Executor {
             tick: 0,
             stamp: 0,
             events: Vec::new(),
+            suspended: false,
         })
     }
 
     /// Ticks the tree once, like Mistreevous's `BehaviourTree.step()`: a resolved tree is reset first, then
     /// the root is updated. Returns every state change of the step, and the error if an agent call failed.
+    ///
+    /// When a leaf says a condition cannot be answered yet ([`Leaves::condition_ready`] is false), the step
+    /// stops at that node with [`StepReport::suspended`] set, and the next call resumes the same step: same
+    /// tick number, no reset, nodes resolved before the stop keep their results, waits do not count the
+    /// step's time twice.
     pub fn step(&mut self, leaves: &mut dyn Leaves) -> StepReport {
-        self.tick += 1;
-        self.stamp = self.tick;
-        if self.states[0].is_resolved() {
-            self.reset_node(0, leaves);
+        if !std::mem::take(&mut self.suspended) {
+            self.tick += 1;
+            self.stamp = self.tick;
+            if self.states[0].is_resolved() {
+                self.reset_node(0, leaves);
+            }
         }
         let error = match self.update(0, leaves) {
             Ok(()) => None,
+            Err(Interrupt::Suspend) => {
+                self.suspended = true;
+                None
+            }
             Err(Interrupt::Error(e)) => Some(*e),
             Err(Interrupt::Guard { source, .. }) => Some(StepError {
                 instance: Some(InstanceId(source)),
@@ -254,13 +276,21 @@ impl Executor {
             root: self.states[0],
             events: self.take_events(),
             error,
+            suspended: self.suspended,
         }
+    }
+
+    /// Whether the last step stopped at a condition that could not be answered yet (the next
+    /// [`Executor::step`] resumes it).
+    pub fn is_suspended(&self) -> bool {
+        self.suspended
     }
 
     /// Resets every instance to `Ready`, like Mistreevous's `BehaviourTree.reset()` (no exit callbacks);
     /// running actions are told through [`Leaves::abort`]. The returned events carry the tick of the next
     /// step, so a trace's snapshot of the last step stays what that step left.
     pub fn reset(&mut self, leaves: &mut dyn Leaves) -> Vec<Event> {
+        self.suspended = false;
         self.stamp = self.tick + 1;
         self.reset_node(0, leaves);
         self.take_events()
@@ -463,6 +493,9 @@ impl Executor {
             let attrs = &self.instances[g].attrs;
             for (guard, until) in [(&attrs.while_, false), (&attrs.until, true)] {
                 let Some(guard) = guard else { continue };
+                if !lv.condition_ready(&self.ctx(g, false), &guard.call) {
+                    return Err(Interrupt::Suspend);
+                }
                 let value = lv.guard(&self.ctx(g, false), &guard.call).map_err(|m| {
                     err(
                         g,
@@ -602,6 +635,9 @@ impl Executor {
         let NodeKind::Condition(call) = &self.instances[i].kind else {
             return Ok(());
         };
+        if !lv.condition_ready(&self.ctx(i, true), call) {
+            return Err(Interrupt::Suspend);
+        }
         let ok = lv
             .condition(&self.ctx(i, true), call)
             .map_err(|m| err(i, format!("condition function '{}' threw: {m}", call.name)))?;
@@ -811,6 +847,11 @@ impl Executor {
         let Some(total) = self.work[i].total else {
             return Ok(());
         };
+        if self.work[i].credited == self.tick {
+            // A resumed step: this wait already counted the step's time.
+            return Ok(());
+        }
+        self.work[i].credited = self.tick;
         let dt = lv.delta_time();
         if dt.is_nan() {
             return Err(err(

@@ -13,9 +13,11 @@ mod view;
 mod world;
 
 pub use experiment::{run_trial, table, totals, Check, Criterion, Experiment, TrialResult};
-pub use perception::{GroundTruth, Judgement, Misjudging, Perception, Question, Scripted};
+pub use perception::{
+    Deferred, GroundTruth, Judgement, Misjudging, PendingQuestion, Perception, Question, Scripted,
+};
 pub use run::{
-    Deed, Outcome, Setup, SimEvent, SimRun, CAFE_BOT_SKILLS, CAFE_BOT_URDF, PHYSICS_PER_TICK,
+    Deed, Evidence, VisualRecord, Outcome, Setup, SimEvent, SimRun, CAFE_BOT_SKILLS, CAFE_BOT_URDF, PHYSICS_PER_TICK,
     TICK_DT,
 };
 pub use skills::{NamedPose, SkillError, SkillMap, Step, StepKind, StepSpec};

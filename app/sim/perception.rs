@@ -7,10 +7,13 @@
 //! - [`Misjudging`] wraps ground truth with the paper's failure: an empty but stained cup is judged to
 //!   contain liquid with a given probability.
 //!
-//! A VLM evaluator plugs into the same trait: it may answer [`Judgement::Pending`] and be polled again.
+//! - [`Deferred`] answers nothing itself: it keeps the question with what the head camera saw and waits
+//!   for the caller (a VLM evaluator running asynchronously) to answer. The run freezes meanwhile, so the
+//!   time a model takes never changes the trace.
 
 use super::world::{AssetKind, World};
 use crate::exec::SplitMix64;
+use crate::render::{Camera, RenderScene};
 use nalgebra::Point3;
 
 /// A yes/no question about what the robot's camera sees.
@@ -41,6 +44,98 @@ pub trait Perception: Send {
     fn name(&self) -> String;
     /// Answers (or starts answering) `q` about `world` as seen from the robot's head camera.
     fn judge(&mut self, q: &Question, world: &World) -> Judgement;
+    /// The question waiting for an answer from outside, if this evaluator defers ([`Deferred`]).
+    fn pending(&self) -> Option<&PendingQuestion> {
+        None
+    }
+    /// Answers the pending question; false when nothing was pending.
+    fn answer(&mut self, judgement: Judgement) -> bool {
+        let _ = judgement;
+        false
+    }
+}
+
+/// A question a [`Deferred`] evaluator waits on, with the view at the moment it was asked, so the caller
+/// renders exactly what the robot saw.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PendingQuestion {
+    /// The question.
+    pub question: Question,
+    /// The world as primitives when the question was asked.
+    pub scene: RenderScene,
+    /// The robot's head camera then.
+    pub camera: Camera,
+    /// Simulated seconds then.
+    pub time: f64,
+}
+
+/// An evaluator whose answers come from outside (a VLM call made by the app or the CLI).
+///
+/// The first time a question is asked it is kept as [`PendingQuestion`] and answered
+/// [`Judgement::Pending`]; the run then stands still until [`Perception::answer`] supplies the judgement,
+/// which the repeated question receives. Every question is deferred, so a run's trace depends only on the
+/// answers, never on how long they took.
+#[derive(Debug, Clone, Default)]
+pub struct Deferred {
+    name: String,
+    pending: Option<PendingQuestion>,
+    ready: Option<(String, Judgement)>,
+}
+
+impl Deferred {
+    /// A deferring evaluator named `name` in tables and traces (e.g. `vlm:gpt-4o`).
+    pub fn new(name: impl Into<String>) -> Deferred {
+        Deferred {
+            name: name.into(),
+            pending: None,
+            ready: None,
+        }
+    }
+}
+
+impl Perception for Deferred {
+    fn name(&self) -> String {
+        self.name.clone()
+    }
+
+    fn judge(&mut self, q: &Question, world: &World) -> Judgement {
+        if let Some((text, _)) = &self.ready {
+            if *text == q.text {
+                return self
+                    .ready
+                    .take()
+                    .map(|(_, j)| j)
+                    .unwrap_or(Judgement::Pending);
+            }
+        }
+        if self.pending.is_none() {
+            self.pending = Some(PendingQuestion {
+                question: q.clone(),
+                scene: super::view::scene_of(world, None),
+                camera: super::view::head_camera(world),
+                time: world.time,
+            });
+        }
+        Judgement::Pending
+    }
+
+    fn pending(&self) -> Option<&PendingQuestion> {
+        self.pending.as_ref()
+    }
+
+    fn answer(&mut self, judgement: Judgement) -> bool {
+        match self.pending.take() {
+            Some(p) if judgement != Judgement::Pending => {
+                self.ready = Some((p.question.text, judgement));
+                true
+            }
+            Some(p) => {
+                self.pending = Some(p);
+                false
+            }
+            None => false,
+        }
+    }
 }
 
 /// What a question is about, once its words are understood.

@@ -1,7 +1,7 @@
 //! One run of a tree in the simulated world: the executor ticks the tree, actions become low-level steps,
 //! and simulated time advances by a fixed amount between ticks. Same scene, tree and seed: same trace.
 
-use super::perception::{GroundTruth, Judgement, Perception, Question};
+use super::perception::{GroundTruth, Judgement, PendingQuestion, Perception, Question};
 use super::skills::SkillMap;
 use super::steps::{ActionRun, Context, Progress};
 use super::world::{World, WorldError};
@@ -72,6 +72,44 @@ struct SimLeaves {
     deeds: Vec<Deed>,
     /// Answers given to `condition [...]` visual checks: question, yes, reason.
     conditions: Vec<(String, bool, String)>,
+    /// A condition's answer obtained by `condition_ready`, for the `condition` call that follows.
+    stash: Option<(InstanceId, String, Judgement)>,
+    /// The physics step of the current tick to run next (0 between ticks).
+    substep: usize,
+    /// The tick's physics stopped part-way because perception waits for an answer.
+    mid_tick: bool,
+    /// The action whose perception step asked the question being waited on.
+    waiting_run: Option<InstanceId>,
+    /// Visual checks answered from outside, with their evidence.
+    visual: Vec<VisualRecord>,
+}
+
+/// What an outside evaluator (a VLM) saw and said for one visual check; kept for the trace and the chat.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Evidence {
+    /// The head-camera image sent, PNG.
+    pub image_png: Vec<u8>,
+    /// The question as sent (the self-prompt's text).
+    pub prompt: String,
+    /// The model's reply text.
+    pub reply: String,
+    /// The model that answered.
+    pub model: String,
+}
+
+/// One visual check answered from outside.
+#[derive(Debug, Clone, PartialEq)]
+pub struct VisualRecord {
+    /// The tick the question was asked in.
+    pub tick: u64,
+    /// Simulated seconds then.
+    pub time: f64,
+    /// The node's text.
+    pub question: String,
+    /// The judgement.
+    pub judgement: Judgement,
+    /// What was sent and received.
+    pub evidence: Option<Evidence>,
 }
 
 fn label(call: &Call) -> String {
@@ -114,12 +152,34 @@ impl SimLeaves {
         };
         let p = run.poll(&mut self.world, &mut ctx);
         self.flush(id);
+        if self.waiting_run.is_none() && self.perception.pending().is_some() {
+            self.waiting_run = Some(id);
+        }
         Some(p)
     }
 
-    /// Advances every running action and the world by one tick of physics.
-    fn advance(&mut self) {
-        for _ in 0..PHYSICS_PER_TICK {
+    fn waiting(&self) -> bool {
+        self.perception.pending().is_some()
+    }
+
+    /// Advances every running action and the world by the rest of the tick's physics steps. Returns false
+    /// when it stopped because perception waits for an answer; the next call continues exactly there.
+    fn advance(&mut self) -> bool {
+        if self.waiting() {
+            return false;
+        }
+        if let Some(id) = self.waiting_run.take() {
+            // The answer has arrived: the action that asked hears it before physics moves on.
+            self.poll_run(id);
+            if self.waiting() {
+                return false;
+            }
+        }
+        while self.substep < PHYSICS_PER_TICK {
+            if self.waiting() {
+                return false;
+            }
+            self.substep += 1;
             let ids: Vec<InstanceId> = self.runs.keys().copied().collect();
             for id in &ids {
                 if let Some(run) = self.runs.get_mut(id) {
@@ -143,6 +203,20 @@ impl SimLeaves {
                     self.poll_run(id);
                 }
             }
+        }
+        self.substep = 0;
+        true
+    }
+
+    fn question(&self, call: &Call) -> Question {
+        Question {
+            text: call
+                .args
+                .first()
+                .and_then(|a| a.as_text())
+                .unwrap_or("")
+                .to_string(),
+            focus: self.world.held.map(|h| h.object),
         }
     }
 }
@@ -193,19 +267,30 @@ impl Leaves for SimLeaves {
         self.runs.remove(&ctx.instance);
     }
 
+    fn condition_ready(&mut self, ctx: &LeafCtx, call: &Call) -> bool {
+        let q = self.question(call);
+        if matches!(&self.stash, Some((i, t, _)) if *i == ctx.instance && *t == q.text) {
+            return true;
+        }
+        match self.perception.judge(&q, &self.world) {
+            Judgement::Pending => false,
+            j => {
+                self.stash = Some((ctx.instance, q.text, j));
+                true
+            }
+        }
+    }
+
     fn condition(&mut self, ctx: &LeafCtx, call: &Call) -> Result<bool, String> {
-        // Visual conditions are answered by perception at once; other conditions are unknown to the robot.
-        let text = call
-            .args
-            .first()
-            .and_then(|a| a.as_text())
-            .unwrap_or("")
-            .to_string();
-        let q = Question {
-            text: text.clone(),
-            focus: self.world.held.map(|h| h.object),
+        // Visual conditions are answered by perception (asked first by `condition_ready`, which may suspend
+        // the step until an outside evaluator answers); other conditions are unknown to the robot.
+        let q = self.question(call);
+        let text = q.text.clone();
+        let judgement = match self.stash.take() {
+            Some((i, t, j)) if i == ctx.instance && t == text => j,
+            _ => self.perception.judge(&q, &self.world),
         };
-        let (yes, reason) = match self.perception.judge(&q, &self.world) {
+        let (yes, reason) = match judgement {
             Judgement::Yes(r) => (true, r),
             Judgement::No(r) => (false, r),
             Judgement::CannotJudge(r) => (false, r),
@@ -284,6 +369,11 @@ impl SimRun {
                 events: Vec::new(),
                 deeds: Vec::new(),
                 conditions: Vec::new(),
+                stash: None,
+                substep: 0,
+                mid_tick: false,
+                waiting_run: None,
+                visual: Vec::new(),
             },
             exec_events: Vec::new(),
             errors: Vec::new(),
@@ -296,35 +386,85 @@ impl SimRun {
     }
 
     /// Ticks the tree once and advances the world by [`TICK_DT`]. Returns the root's state.
+    ///
+    /// While a visual check waits for an outside answer ([`SimRun::waiting`]) nothing moves and the call
+    /// returns at once; after [`SimRun::answer`] the next call finishes the interrupted tick exactly where
+    /// it stopped (the rest of the executor's step, or the rest of the tick's physics).
     pub fn tick(&mut self) -> State {
-        self.leaves.tick = self.executor.tick() + 1;
+        if self.leaves.waiting() {
+            return self.executor.root_state();
+        }
+        if self.leaves.mid_tick {
+            if self.leaves.advance() {
+                self.leaves.mid_tick = false;
+            }
+            return self.executor.root_state();
+        }
+        self.leaves.tick = self.executor.tick() + u64::from(!self.executor.is_suspended());
         let report = self.executor.step(&mut self.leaves);
         if let Some(e) = &report.error {
             self.errors.push(e.to_string());
         }
         self.exec_events.extend(report.events);
-        if report.root == State::Running {
-            self.leaves.advance();
+        if report.suspended {
+            return report.root;
+        }
+        if report.root == State::Running && !self.leaves.advance() {
+            self.leaves.mid_tick = true;
         }
         report.root
     }
 
-    /// Ticks until the root resolves or `max_ticks` pass.
-    pub fn run_to_end(&mut self, max_ticks: u64) -> Outcome {
-        let mut root = self.executor.root_state();
-        let mut ticks = 0;
-        while ticks < max_ticks {
-            root = self.tick();
-            ticks += 1;
-            if root.is_resolved() || !self.errors.is_empty() {
-                break;
-            }
+    /// Whether the run is part-way through a tick (waiting, or just answered and not yet resumed).
+    pub fn mid_tick(&self) -> bool {
+        self.leaves.mid_tick || self.executor.is_suspended()
+    }
+
+    /// The visual check waiting for an outside answer, with the view when it was asked.
+    pub fn waiting(&self) -> Option<&PendingQuestion> {
+        self.leaves.perception.pending()
+    }
+
+    /// Answers the waiting visual check; `evidence` (image, prompt, reply) goes into the trace. False when
+    /// nothing was waiting.
+    pub fn answer(&mut self, judgement: Judgement, evidence: Option<Evidence>) -> bool {
+        let Some(p) = self.leaves.perception.pending().cloned() else {
+            return false;
+        };
+        if !self.leaves.perception.answer(judgement.clone()) {
+            return false;
         }
-        Outcome {
-            root,
-            ticks,
-            time: self.leaves.world.time,
-            timed_out: !root.is_resolved() && ticks >= max_ticks,
+        self.leaves.visual.push(VisualRecord {
+            tick: self.leaves.tick,
+            time: p.time,
+            question: p.question.text,
+            judgement,
+            evidence,
+        });
+        true
+    }
+
+    /// The visual checks answered from outside so far.
+    pub fn visual_records(&self) -> &[VisualRecord] {
+        &self.leaves.visual
+    }
+
+    /// Ticks until the root resolves, `max_ticks` ticks of the run have passed, a step fails with an
+    /// error, or a visual check waits for an outside answer (then answer it and call again).
+    pub fn run_to_end(&mut self, max_ticks: u64) -> Outcome {
+        loop {
+            let root = self.executor.root_state();
+            let resolved = root.is_resolved() && !self.mid_tick();
+            let limit = self.executor.tick() >= max_ticks && !self.mid_tick();
+            if resolved || limit || self.waiting().is_some() || !self.errors.is_empty() {
+                return Outcome {
+                    root,
+                    ticks: self.executor.tick(),
+                    time: self.leaves.world.time,
+                    timed_out: limit && !root.is_resolved(),
+                };
+            }
+            self.tick();
         }
     }
 
@@ -409,9 +549,10 @@ impl SimRun {
             json!({"type": "header", "run": header, "instances": self.executor.trace_header().instances}),
         );
         let last = self.executor.tick();
-        let (mut ei, mut si) = (0, 0);
+        let (mut ei, mut si, mut vi) = (0, 0, 0);
         let ev = &self.exec_events;
         let se = &self.leaves.events;
+        let vr = &self.leaves.visual;
         for tick in 1..=last {
             while ei < ev.len() && ev[ei].tick == tick {
                 line(
@@ -427,6 +568,10 @@ impl SimRun {
                             "step": s.step, "what": s.what, "detail": s.detail}),
                 );
                 si += 1;
+            }
+            while vi < vr.len() && vr[vi].tick <= tick {
+                line(visual_line(&vr[vi]));
+                vi += 1;
             }
         }
         let w = &self.leaves.world;
@@ -444,6 +589,29 @@ impl SimRun {
         );
         out
     }
+}
+
+/// A trace line for a visual check answered from outside: question, answer, reason, model, and the image as
+/// a PNG data URL (so a trace alone shows what the robot saw).
+fn visual_line(r: &VisualRecord) -> serde_json::Value {
+    let (answer, reason) = match &r.judgement {
+        Judgement::Yes(w) => ("yes", w.as_str()),
+        Judgement::No(w) => ("no", w.as_str()),
+        Judgement::CannotJudge(w) => ("cannot judge", w.as_str()),
+        Judgement::Pending => ("pending", ""),
+    };
+    let mut v = json!({"type": "vlm", "tick": r.tick, "time": r.time, "question": r.question,
+                       "answer": answer, "reason": reason});
+    if let Some(e) = &r.evidence {
+        v["model"] = json!(e.model);
+        v["prompt"] = json!(e.prompt);
+        v["reply"] = json!(e.reply);
+        v["image"] = json!(format!(
+            "data:image/png;base64,{}",
+            crate::model::base64_encode(&e.image_png)
+        ));
+    }
+    v
 }
 
 /// The robot shipped with the program (`assets/robots/cafe_bot`), embedded so it works everywhere.
