@@ -16,6 +16,7 @@ mod scenarios;
 mod scene;
 mod scene_edit;
 mod sim;
+mod support;
 mod ui_app;
 mod ui_graph;
 mod verify;
