@@ -6,6 +6,7 @@
 mod check;
 mod convert;
 mod load;
+mod prompt;
 mod render;
 mod run;
 
@@ -112,6 +113,28 @@ pub enum Command {
         #[arg(long, default_value_t = 0)]
         jobs: usize,
     },
+    /// Print exactly the messages the planner would send to the model for an instruction in a scene.
+    ///
+    /// Prompts come from --prompts, else $BT_BUILDER_PROMPTS, else ./prompts when it exists, else the
+    /// built-in set; files in the scene's prompts/ folder replace single parts. Exit status: 0 when
+    /// printed, 2 when the scene or a prompt file cannot be read.
+    Prompt {
+        /// The scene folder (environment.json, actions.json5, optional prompts/ overrides).
+        #[arg(long)]
+        scene: PathBuf,
+        /// The user's instruction, e.g. "throw away all cups on the table".
+        #[arg(long)]
+        instruction: String,
+        /// A folder holding every prompt file (system.txt, role.txt, ...).
+        #[arg(long)]
+        prompts: Option<PathBuf>,
+        /// The retry count of the compiled template shown in the output prompt.
+        #[arg(long, default_value_t = crate::planner::DEFAULT_RETRIES)]
+        retries: u32,
+        /// Print the OpenAI `messages` array as JSON instead of text.
+        #[arg(long)]
+        json: bool,
+    },
     /// Render the simulated scene to a PNG, from the robot's head camera or an overview, optionally after
     /// running a tree for some ticks. Works without a GPU (Mesa's lavapipe).
     Render {
@@ -205,6 +228,13 @@ pub fn main() -> i32 {
             robot,
             jobs,
         }),
+        Some(Command::Prompt {
+            scene,
+            instruction,
+            prompts,
+            retries,
+            json,
+        }) => prompt::run(&scene, &instruction, prompts.as_deref(), retries, json),
         Some(Command::Render {
             scene,
             tree,
