@@ -888,3 +888,36 @@ fn errors_and_keys_print_clearly() {
     };
     assert_eq!(ev.to_string(), "retrying (attempt 2 of 3) in 1.5 s: busy");
 }
+
+#[test]
+fn calls_on_separate_threads_share_one_client_with_a_keep_alive_server() {
+    // Each spawned call has its own runtime; a connection pooled by one call must not be reused by the
+    // next (its runtime is gone). Real servers keep connections open, so this server does too.
+    let server = TestServer::keep_alive(|req, n| {
+        if req.json()["stream"] == json!(true) {
+            Reply::sse_deltas(&["streamed ", &n.to_string()], true)
+        } else {
+            Reply::completion(&format!("whole {n}"))
+        }
+    });
+    let p = provider_with(
+        &server.url(),
+        Some("k"),
+        ClientOptions {
+            max_attempts: 1,
+            total_timeout: Duration::from_secs(3),
+            ..fast()
+        },
+    );
+    for n in 0..4 {
+        let stream = n % 2 == 1;
+        let (r, _) = run(&p, &ask("x"), stream);
+        let want = if stream {
+            format!("streamed {n}")
+        } else {
+            format!("whole {n}")
+        };
+        assert_eq!(r.expect("reply").text, want);
+    }
+    assert_eq!(server.count(), 4);
+}

@@ -197,6 +197,9 @@ impl OpenAiClient {
         {
             install_crypto_provider();
             b = b.connect_timeout(Duration::from_secs(20));
+            // Each spawned call runs on its own short-lived runtime, and a pooled connection would belong
+            // to the runtime of the call that opened it (dead once that call ends): keep none.
+            b = b.pool_max_idle_per_host(0);
             if endpoint.is_local() {
                 // A proxy from the environment must not capture calls to this machine's own server.
                 b = b.no_proxy();

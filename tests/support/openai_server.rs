@@ -5,7 +5,8 @@
 //! server-sent-event streams with delays between chunks, streams that stop without `[DONE]`, stalls
 //! (headers and a chunk, then silence), slow starts, raw bytes (invalid UTF-8, huge bodies), or a dropped
 //! connection. Every reply carries `Access-Control-Allow-Origin: *` and `OPTIONS` preflights are answered,
-//! so a page in a browser may call it too. Each connection gets `Connection: close`.
+//! so a page in a browser may call it too. Connections close after one request, or stay open
+//! ([`TestServer::keep_alive`]).
 //!
 //! ```ignore
 //! let server = TestServer::script(vec![Reply::error(500, "busy"), Reply::completion("hi")]);
@@ -362,7 +363,12 @@ fn read_request(stream: &TcpStream) -> Option<Request> {
     })
 }
 
-fn write_reply(mut s: &TcpStream, reply: &Reply, stop: &AtomicBool) -> std::io::Result<()> {
+fn write_reply(
+    mut s: &TcpStream,
+    reply: &Reply,
+    stop: &AtomicBool,
+    keep_alive: bool,
+) -> std::io::Result<()> {
     nap(reply.delay, stop);
     if reply.drop_connection {
         return Ok(());
@@ -372,7 +378,11 @@ fn write_reply(mut s: &TcpStream, reply: &Reply, stop: &AtomicBool) -> std::io::
         head.push_str(&format!("{k}: {v}\r\n"));
     }
     head.push_str("Access-Control-Allow-Origin: *\r\nAccess-Control-Expose-Headers: *\r\n");
-    head.push_str("Connection: close\r\n");
+    head.push_str(if keep_alive {
+        "Connection: keep-alive\r\n"
+    } else {
+        "Connection: close\r\n"
+    });
     match reply.framing {
         Framing::Length => {
             let n: usize = reply.chunks.iter().map(|c| c.1.len()).sum();
@@ -405,32 +415,45 @@ fn write_reply(mut s: &TcpStream, reply: &Reply, stop: &AtomicBool) -> std::io::
     s.flush()
 }
 
-fn serve(
-    stream: TcpStream,
+/// What every connection thread shares.
+#[derive(Clone)]
+struct Shared {
     handler: Handler,
     log: Arc<Mutex<Vec<Request>>>,
     counter: Arc<AtomicUsize>,
     stop: Arc<AtomicBool>,
-) {
+    keep_alive: bool,
+}
+
+fn serve(stream: TcpStream, sh: Shared) {
     let _ = stream.set_read_timeout(Some(Duration::from_secs(5)));
-    let Some(req) = read_request(&stream) else {
-        return;
-    };
-    lock(&log).push(req.clone());
-    let reply = if req.method.eq_ignore_ascii_case("OPTIONS") {
-        let allow = req
-            .header("access-control-request-headers")
-            .unwrap_or("authorization, content-type, api-key")
-            .to_string();
-        Reply::raw(204, "text/plain", "")
-            .header("Access-Control-Allow-Methods", "GET, POST, OPTIONS")
-            .header("Access-Control-Allow-Headers", &allow)
-            .header("Access-Control-Max-Age", "600")
-    } else {
-        let n = counter.fetch_add(1, Ordering::SeqCst);
-        handler(&req, n)
-    };
-    let _ = write_reply(&stream, &reply, &stop);
+    loop {
+        let Some(req) = read_request(&stream) else {
+            return;
+        };
+        lock(&sh.log).push(req.clone());
+        let reply = if req.method.eq_ignore_ascii_case("OPTIONS") {
+            let allow = req
+                .header("access-control-request-headers")
+                .unwrap_or("authorization, content-type, api-key")
+                .to_string();
+            Reply::raw(204, "text/plain", "")
+                .header("Access-Control-Allow-Methods", "GET, POST, OPTIONS")
+                .header("Access-Control-Allow-Headers", &allow)
+                .header("Access-Control-Max-Age", "600")
+        } else {
+            let n = sh.counter.fetch_add(1, Ordering::SeqCst);
+            (sh.handler)(&req, n)
+        };
+        // Only a body with a known end can share its connection with the next request.
+        let keep = sh.keep_alive
+            && reply.framing != Framing::Close
+            && !reply.end_abruptly
+            && !reply.drop_connection;
+        if write_reply(&stream, &reply, &sh.stop, keep).is_err() || !keep {
+            break;
+        }
+    }
     let _ = stream.shutdown(Shutdown::Write);
     // Let the client read everything before the socket closes (a close with unread request bytes would
     // reset the connection and lose the reply).
@@ -445,24 +468,41 @@ fn serve(
 }
 
 impl TestServer {
-    /// Starts a server that answers every request with `handler(request, index)`.
+    /// Starts a server that answers every request with `handler(request, index)`, one request per
+    /// connection (`Connection: close`).
     pub fn start(handler: impl Fn(&Request, usize) -> Reply + Send + Sync + 'static) -> TestServer {
+        TestServer::launch(Arc::new(handler), false)
+    }
+
+    /// Like [`TestServer::start`], but connections stay open for further requests (`Connection:
+    /// keep-alive`, as real servers do), except after bodies that end by closing.
+    pub fn keep_alive(
+        handler: impl Fn(&Request, usize) -> Reply + Send + Sync + 'static,
+    ) -> TestServer {
+        TestServer::launch(Arc::new(handler), true)
+    }
+
+    fn launch(handler: Handler, keep_alive: bool) -> TestServer {
         let listener =
             TcpListener::bind("127.0.0.1:0").expect("bind a local port for the test server");
         let addr = listener.local_addr().expect("local address");
         let log = Arc::new(Mutex::new(Vec::new()));
         let stop = Arc::new(AtomicBool::new(false));
-        let handler: Handler = Arc::new(handler);
-        let counter = Arc::new(AtomicUsize::new(0));
-        let (l2, s2) = (log.clone(), stop.clone());
+        let shared = Shared {
+            handler,
+            log: log.clone(),
+            counter: Arc::new(AtomicUsize::new(0)),
+            stop: stop.clone(),
+            keep_alive,
+        };
         let accept = std::thread::spawn(move || {
             for conn in listener.incoming() {
-                if s2.load(Ordering::SeqCst) {
+                if shared.stop.load(Ordering::SeqCst) {
                     break;
                 }
                 let Ok(conn) = conn else { continue };
-                let (h, l, c, s) = (handler.clone(), l2.clone(), counter.clone(), s2.clone());
-                std::thread::spawn(move || serve(conn, h, l, c, s));
+                let sh = shared.clone();
+                std::thread::spawn(move || serve(conn, sh));
             }
         });
         TestServer {
