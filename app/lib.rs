@@ -17,6 +17,7 @@ pub mod sim;
 pub mod tree;
 pub mod ui;
 pub mod verify;
+pub mod vision;
 
 #[cfg(not(target_arch = "wasm32"))]
 pub mod cli;

@@ -6,7 +6,9 @@
 mod check;
 mod convert;
 mod load;
+mod plan;
 mod prompt;
+mod provider;
 mod render;
 mod run;
 
@@ -91,9 +93,20 @@ pub enum Command {
         /// Seed of the first trial; trial k uses seed + k - 1.
         #[arg(long, default_value_t = 1)]
         seed: u64,
-        /// Visual checks: `truth` (simulator ground truth) or `scripted:FILE` (answers from a JSON file).
+        /// Visual checks: `truth` (simulator ground truth), `scripted:FILE` (answers from a JSON file) or
+        /// `vlm` (the head-camera image and the node's text go to the model; see --provider).
         #[arg(long, default_value = "truth")]
         perception: String,
+        /// With `--perception vlm`: `openai` (OPENAI_BASE_URL, OPENAI_API_KEY, BT_BUILDER_MODEL) or
+        /// `replay:FILE` (a recording); the default is openai when the environment names a server.
+        #[arg(long)]
+        provider: Option<String>,
+        /// With `--perception vlm`: the prompts folder (else BT_BUILDER_PROMPTS, ./prompts, built-in).
+        #[arg(long)]
+        prompts: Option<PathBuf>,
+        /// With `--perception vlm`: save every model request and reply to this file (no credentials).
+        #[arg(long)]
+        record: Option<PathBuf>,
         /// Probability that an empty but stained cup is judged to contain liquid (the paper's failure).
         #[arg(long, default_value_t = 0.0)]
         misjudge: f64,
@@ -134,6 +147,41 @@ pub enum Command {
         /// Print the OpenAI `messages` array as JSON instead of text.
         #[arg(long)]
         json: bool,
+    },
+    /// Ask the model for a tree: the instruction with the scene's pre-prompt, the reply compiled into the
+    /// goal-check template and verified.
+    ///
+    /// With OPENAI_API_KEY (or OPENAI_BASE_URL) set the OpenAI-compatible provider is the default.
+    /// Exit status: 0 with a verified tree written, 1 when no usable tree came out (the reasons are
+    /// printed), 2 when an input cannot be read or the model cannot be reached.
+    Plan {
+        /// The scene folder.
+        #[arg(long)]
+        scene: PathBuf,
+        /// The instruction, e.g. "throw away all cups on the table".
+        #[arg(long)]
+        instruction: String,
+        /// `openai` or `replay:FILE` (a recording of earlier exchanges).
+        #[arg(long)]
+        provider: Option<String>,
+        /// Write the tree (MDSL) here, atomically; standard output when absent.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// The prompts folder (else BT_BUILDER_PROMPTS, ./prompts, built-in).
+        #[arg(long)]
+        prompts: Option<PathBuf>,
+        /// The retry count of the compiled template.
+        #[arg(long, default_value_t = crate::planner::DEFAULT_RETRIES)]
+        retries: u32,
+        /// Send an unusable reply's reasons back to the model, at most this many times.
+        #[arg(long, default_value_t = 0)]
+        feedback: u32,
+        /// Save every request and reply to this file (no credentials), for replay.
+        #[arg(long)]
+        record: Option<PathBuf>,
+        /// Do not stream the reply (one response instead of server-sent events).
+        #[arg(long)]
+        no_stream: bool,
     },
     /// Render the simulated scene to a PNG, from the robot's head camera or an overview, optionally after
     /// running a tree for some ticks. Works without a GPU (Mesa's lavapipe).
@@ -209,6 +257,9 @@ pub fn main() -> i32 {
             trials,
             seed,
             perception,
+            provider,
+            prompts,
+            record,
             misjudge,
             trace,
             json,
@@ -221,6 +272,9 @@ pub fn main() -> i32 {
             trials,
             seed,
             perception,
+            provider,
+            prompts,
+            record,
             misjudge,
             trace,
             json,
@@ -235,6 +289,27 @@ pub fn main() -> i32 {
             retries,
             json,
         }) => prompt::run(&scene, &instruction, prompts.as_deref(), retries, json),
+        Some(Command::Plan {
+            scene,
+            instruction,
+            provider,
+            output,
+            prompts,
+            retries,
+            feedback,
+            record,
+            no_stream,
+        }) => plan::run(&plan::PlanArgs {
+            scene,
+            instruction,
+            provider,
+            output,
+            prompts,
+            retries,
+            feedback,
+            record,
+            stream: !no_stream,
+        }),
         Some(Command::Render {
             scene,
             tree,

@@ -3,10 +3,11 @@
 use super::{load, EXIT_FINDINGS, EXIT_OK, EXIT_UNREADABLE};
 use crate::scene::{Scene, Severity};
 use crate::sim::{
-    run_trial, table, totals, Experiment, GroundTruth, Misjudging, Perception, Scripted, Setup,
-    TrialResult,
+    run_trial_with, table, totals, Deferred, Experiment, GroundTruth, Misjudging, Perception,
+    Scripted, Setup, SimRun, TrialResult,
 };
 use crate::verify::verify;
+use crate::vision::VlmEvaluator;
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -22,8 +23,14 @@ pub struct RunArgs {
     pub trials: usize,
     /// Seed of the first trial; trial k uses seed + k - 1.
     pub seed: u64,
-    /// `truth` or `scripted:FILE`.
+    /// `truth`, `scripted:FILE` or `vlm`.
     pub perception: String,
+    /// With `vlm`: `openai` or `replay:FILE` (default: openai when the environment names a server).
+    pub provider: Option<String>,
+    /// With `vlm`: the prompts folder (see [`crate::planner::prompt_dir`]).
+    pub prompts: Option<PathBuf>,
+    /// With `vlm`: save the model exchanges here.
+    pub record: Option<PathBuf>,
     /// Misjudgement rate of stained empty cups (with `truth`).
     pub misjudge: f64,
     /// Where to write the traces (JSON lines).
@@ -41,6 +48,7 @@ pub struct RunArgs {
 enum PerceptionChoice {
     Truth,
     Scripted(String),
+    Vlm(super::provider::Chosen, crate::planner::PromptSet),
 }
 
 /// Loads a scene with its robot: the built-in cafe_bot, or the robot folder given.
@@ -100,13 +108,32 @@ pub fn run(a: &RunArgs) -> i32 {
                 return EXIT_UNREADABLE;
             }
         }
+    } else if a.perception == "vlm" {
+        let chosen = match super::provider::choose(a.provider.as_deref(), a.record.as_deref()) {
+            Ok(c) => c,
+            Err(e) => {
+                eprintln!("{e}");
+                return EXIT_UNREADABLE;
+            }
+        };
+        match crate::planner::load_prompts(a.prompts.as_deref(), Some(&a.scene)) {
+            Ok(p) => PerceptionChoice::Vlm(chosen, p),
+            Err(e) => {
+                eprintln!("{e}");
+                return EXIT_UNREADABLE;
+            }
+        }
     } else {
         eprintln!(
-            "unknown perception '{}': use truth or scripted:FILE (the VLM evaluator arrives with the model client)",
+            "unknown perception '{}': use truth, scripted:FILE or vlm",
             a.perception
         );
         return EXIT_UNREADABLE;
     };
+    if a.provider.is_some() && !matches!(choice, PerceptionChoice::Vlm(..)) {
+        eprintln!("--provider applies to --perception vlm only");
+        return EXIT_UNREADABLE;
+    }
     if !(0.0..=1.0).contains(&a.misjudge) {
         eprintln!("--misjudge must be a probability between 0 and 1");
         return EXIT_UNREADABLE;
@@ -136,47 +163,74 @@ pub fn run(a: &RunArgs) -> i32 {
     let keep_trace = a.trace.is_some();
     std::thread::scope(|s| {
         for _ in 0..jobs {
-            s.spawn(|| loop {
-                let k = next.fetch_add(1, Ordering::SeqCst);
-                if k >= trials {
-                    break;
-                }
-                let seed = a.seed.wrapping_add(k as u64);
-                let perception: Box<dyn Perception> = match &choice {
-                    PerceptionChoice::Truth if a.misjudge > 0.0 => {
-                        Box::new(Misjudging::new(a.misjudge, seed ^ 0x5eed_cafe))
+            s.spawn(|| {
+                // One renderer per worker thread, opened on its first visual check.
+                let mut evaluator: Option<VlmEvaluator> = None;
+                loop {
+                    let k = next.fetch_add(1, Ordering::SeqCst);
+                    if k >= trials {
+                        break;
                     }
-                    PerceptionChoice::Truth => Box::new(GroundTruth),
-                    PerceptionChoice::Scripted(t) => {
-                        Box::new(Scripted::from_json_str(t).expect("checked above"))
-                    }
-                };
-                let r = run_trial(
-                    &setup,
-                    &loaded.tree,
-                    valid,
-                    &experiment,
-                    perception,
-                    k + 1,
-                    seed,
-                    a.max_ticks,
-                    keep_trace,
-                );
-                results.lock().expect("no poisoned lock").push(r);
-                let d = done.fetch_add(1, Ordering::SeqCst) + 1;
-                if progress {
-                    let width = 30;
-                    let filled = d * width / trials;
-                    eprint!(
-                        "\r[{}{}] {d}/{trials} trials",
-                        "#".repeat(filled),
-                        ".".repeat(width - filled)
+                    let seed = a.seed.wrapping_add(k as u64);
+                    let perception: Box<dyn Perception> = match &choice {
+                        PerceptionChoice::Truth if a.misjudge > 0.0 => {
+                            Box::new(Misjudging::new(a.misjudge, seed ^ 0x5eed_cafe))
+                        }
+                        PerceptionChoice::Truth => Box::new(GroundTruth),
+                        PerceptionChoice::Scripted(t) => {
+                            Box::new(Scripted::from_json_str(t).expect("checked above"))
+                        }
+                        PerceptionChoice::Vlm(c, _) => {
+                            Box::new(Deferred::new(format!("vlm:{}", c.model)))
+                        }
+                    };
+                    let mut answer = |run: &mut SimRun| -> Result<bool, String> {
+                        let PerceptionChoice::Vlm(c, prompts) = &choice else {
+                            return Ok(false);
+                        };
+                        if evaluator.is_none() {
+                            evaluator =
+                                Some(VlmEvaluator::new(c.provider.clone(), prompts.clone())?);
+                        }
+                        match evaluator.as_mut() {
+                            Some(e) => e.answer(run),
+                            None => Ok(false),
+                        }
+                    };
+                    let r = run_trial_with(
+                        &setup,
+                        &loaded.tree,
+                        valid,
+                        &experiment,
+                        perception,
+                        (k + 1, seed),
+                        a.max_ticks,
+                        keep_trace,
+                        &mut answer,
                     );
-                    let _ = std::io::stderr().flush();
+                    results.lock().expect("no poisoned lock").push(r);
+                    let d = done.fetch_add(1, Ordering::SeqCst) + 1;
+                    if progress {
+                        let width = 30;
+                        let filled = d * width / trials;
+                        eprint!(
+                            "\r[{}{}] {d}/{trials} trials",
+                            "#".repeat(filled),
+                            ".".repeat(width - filled)
+                        );
+                        let _ = std::io::stderr().flush();
+                    }
                 }
             });
         }
     });
+    if let PerceptionChoice::Vlm(c, _) = &choice {
+        match c.save_recording() {
+            Ok(Some(m)) => eprintln!("{m}"),
+            Ok(None) => {}
+            Err(e) => eprintln!("{e}"),
+        }
+    }
     if progress {
         eprintln!();
     }

@@ -191,9 +191,56 @@ pub fn run_trial(
     max_ticks: u64,
     keep_trace: bool,
 ) -> Result<TrialResult, String> {
+    let mut no_answers = |_: &mut SimRun| Ok(false);
+    run_trial_with(
+        setup,
+        tree,
+        tree_valid,
+        experiment,
+        perception,
+        (trial, seed),
+        max_ticks,
+        keep_trace,
+        &mut no_answers,
+    )
+}
+
+/// [`run_trial`] with an answerer for visual checks that wait on an outside evaluator (a VLM): called
+/// whenever the run waits; `Ok(true)` when it answered, `Err` stops the trial with that note.
+#[allow(clippy::too_many_arguments)]
+pub fn run_trial_with(
+    setup: &Setup,
+    tree: &Tree,
+    tree_valid: bool,
+    experiment: &Experiment,
+    perception: Box<dyn Perception>,
+    (trial, seed): (usize, u64),
+    max_ticks: u64,
+    keep_trace: bool,
+    answer: &mut dyn FnMut(&mut SimRun) -> Result<bool, String>,
+) -> Result<TrialResult, String> {
     let mut run = SimRun::new(setup, tree, perception, seed)?;
-    let out = run.run_to_end(max_ticks);
-    let note = if out.timed_out {
+    let mut stopped = None;
+    let out = loop {
+        let out = run.run_to_end(max_ticks);
+        if run.waiting().is_none() {
+            break out;
+        }
+        match answer(&mut run) {
+            Ok(true) => {}
+            Ok(false) => {
+                stopped = Some("a visual check waits for an answer nobody gives".to_string());
+                break out;
+            }
+            Err(e) => {
+                stopped = Some(e);
+                break out;
+            }
+        }
+    };
+    let note = if stopped.is_some() {
+        stopped
+    } else if out.timed_out {
         Some(format!("stopped by the tick limit ({max_ticks} ticks)"))
     } else {
         run.errors().first().cloned()

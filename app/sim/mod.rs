@@ -12,13 +12,15 @@ mod steps;
 mod view;
 mod world;
 
-pub use experiment::{run_trial, table, totals, Check, Criterion, Experiment, TrialResult};
+pub use experiment::{
+    run_trial, run_trial_with, table, totals, Check, Criterion, Experiment, TrialResult,
+};
 pub use perception::{
     Deferred, GroundTruth, Judgement, Misjudging, PendingQuestion, Perception, Question, Scripted,
 };
 pub use run::{
-    Deed, Evidence, VisualRecord, Outcome, Setup, SimEvent, SimRun, CAFE_BOT_SKILLS, CAFE_BOT_URDF, PHYSICS_PER_TICK,
-    TICK_DT,
+    Deed, Evidence, Outcome, Setup, SimEvent, SimRun, VisualRecord, CAFE_BOT_SKILLS, CAFE_BOT_URDF,
+    PHYSICS_PER_TICK, TICK_DT,
 };
 pub use skills::{NamedPose, SkillError, SkillMap, Step, StepKind, StepSpec};
 pub use steps::{ActionRun, Progress, StepEvent, FIND_RANGE, GRASP_TOLERANCE};
