@@ -9,6 +9,7 @@ use bt_builder::planner::{
     PromptPart, PromptSet, Settings, TurnOutcome, ACKNOWLEDGEMENT, DEFAULT_RETRIES,
 };
 use bt_builder::scene::Scene;
+use proptest::prelude::*;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -635,6 +636,73 @@ fn reply_parsing_never_panics_on_odd_input() {
     // Truncations of a real reply at every character.
     for (i, _) in PAPER_REPLY.char_indices() {
         let _ = parse_reply(&PAPER_REPLY[..i]);
+    }
+}
+
+/// A Python double-quoted literal of `s`.
+fn py_string(s: &str) -> String {
+    let mut out = String::from("\"");
+    for c in s.chars() {
+        match c {
+            '\\' => out.push_str("\\\\"),
+            '"' => out.push_str("\\\""),
+            '\n' => out.push_str("\\n"),
+            '\t' => out.push_str("\\t"),
+            c => out.push(c),
+        }
+    }
+    out.push('"');
+    out
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 200, ..ProptestConfig::default() })]
+
+    #[test]
+    fn odd_text_never_panics(s in "[{}\\[\\]()'\"`,:#/*\\\\ \n\ta-zA-Z_0-9é+-]{0,300}") {
+        let _ = parse_reply(&s);
+        let _ = parse_visual_answer(&s);
+        let reply = PlanReply {
+            main_sequence: s.clone(),
+            ultimate_goal: s.clone(),
+            where_to_check_goal: "w".into(),
+        };
+        let _ = compile(&reply, 10);
+        let mut files = BTreeMap::new();
+        files.insert("example.txt".to_string(), s.clone());
+        let _ = PromptSet::builtin().with_overrides(&files);
+    }
+
+    #[test]
+    fn encoded_replies_read_back_exactly(
+        goal in "[ -~é\n\t]{0,40}",
+        place in "[a-z_]{1,12}",
+        n in 1usize..5,
+    ) {
+        prop_assume!(!goal.trim().is_empty());
+        let main = (0..n)
+            .map(|i| format!("action [A{i}, \"x\"]"))
+            .collect::<Vec<_>>()
+            .join("\n");
+        let v = serde_json::json!({
+            "MAIN_SEQUENCE": main, "ULTIMATE_GOAL": goal, "WHERE_TO_CHECK_GOAL": place
+        });
+        let forms = [
+            format!("```json\n{}\n```", serde_json::to_string_pretty(&v).unwrap()),
+            format!("Plan: {v} -- done"),
+            format!(
+                "```python\n{{\n    'MAIN_SEQUENCE': \'\'\'\n{main}\n\'\'\'\n    'ULTIMATE_GOAL': {}\n    'WHERE_TO_CHECK_GOAL': '{place}',\n}}\n```",
+                py_string(&goal)
+            ),
+        ];
+        for text in forms {
+            let r = parse_reply(&text).map_err(|e| TestCaseError::fail(format!("{e}\n{text}")))?;
+            prop_assert_eq!(r.main_sequence.trim(), main.as_str());
+            prop_assert_eq!(r.ultimate_goal.as_str(), goal.trim());
+            prop_assert_eq!(r.where_to_check_goal.as_str(), place.as_str());
+            let tree = compile(&r, 10).map_err(|e| TestCaseError::fail(format!("{e}\n{text}")))?;
+            prop_assert_eq!(tree.len(), 7 + n);
+        }
     }
 }
 

@@ -209,13 +209,22 @@ fn template_inner(tree: &Tree, id: NodeId) -> Option<Vec<NodeId>> {
 /// Turns model-written free text into an MDSL string argument that reads back unchanged: double quotes
 /// become single ones, comment markers and backslashes are broken up, line breaks become spaces.
 fn text_arg(s: &str) -> String {
-    s.replace('"', "'")
-        .replace("/*", "/ *")
-        .replace("*/", "* /")
-        .replace('\\', "/")
-        .split_whitespace()
-        .collect::<Vec<_>>()
-        .join(" ")
+    let words = s.split_whitespace().collect::<Vec<_>>().join(" ");
+    let mut out = String::with_capacity(words.len());
+    let mut prev = ' ';
+    for c in words.chars() {
+        let c = match c {
+            '"' => '\'',
+            '\\' => '/',
+            c => c,
+        };
+        if (prev == '/' && c == '*') || (prev == '*' && c == '/') {
+            out.push(' ');
+        }
+        out.push(c);
+        prev = c;
+    }
+    out
 }
 
 /// Parses MAIN_SEQUENCE and returns the parsed tree, the nodes of the main sequence, and the named roots.
