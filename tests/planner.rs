@@ -527,6 +527,20 @@ action [PickUp, "cup", "table", "table_area"]  // grab it
     let r = ok(lines);
     assert_eq!(r.main_sequence, "action [A]\naction [B]");
     assert_eq!(r.ultimate_goal, "g h");
+    // Unquoted MDSL followed by a bare key without a comma.
+    let r = ok(
+        "{MAIN_SEQUENCE: action [A]\n    action [B]\nULTIMATE_GOAL: 'g'\nWHERE_TO_CHECK_GOAL: 'w'}",
+    );
+    assert_eq!(r.main_sequence, "action [A]\n    action [B]");
+    assert_eq!(r.ultimate_goal, "g");
+    // No dictionary at all: the keys as Python assignments.
+    let assigned = "```python\nMAIN_SEQUENCE = \'\'\'\nsequence {\n    action [A]\n}\n\'\'\'\nULTIMATE_GOAL = \"g\"\n**WHERE_TO_CHECK_GOAL**: \"w\"\n```";
+    let r = ok(assigned);
+    assert_eq!(r.main_sequence.trim(), "sequence {\n    action [A]\n}");
+    assert_eq!(
+        (r.ultimate_goal.as_str(), r.where_to_check_goal.as_str()),
+        ("g", "w")
+    );
     // An unclosed fence (the reply was cut after the dictionary).
     let cut = "```python\n{\"MAIN_SEQUENCE\": 'action [A]', \"ULTIMATE_GOAL\": \"g\", \"WHERE_TO_CHECK_GOAL\": \"w\"}\n";
     assert_eq!(ok(cut).main_sequence, "action [A]");

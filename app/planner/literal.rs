@@ -6,7 +6,7 @@
 //! Python's `True` / `False` / `None`, tuples read as lists, and MDSL written bare as a value (from an MDSL
 //! keyword to the next `,` or `}` outside brackets). Every value keeps its byte offset in the text.
 
-use crate::format::mdsl::NODE_KEYWORDS;
+use crate::format::mdsl::{ATTRIBUTE_KEYWORDS, NODE_KEYWORDS};
 
 /// A value read from the text.
 #[derive(Debug, Clone, PartialEq)]
@@ -522,6 +522,7 @@ impl<'a> Reader<'a> {
                     continue;
                 }
                 '"' | '\'' | ',' if depth.is_empty() => break,
+                '\n' if depth.is_empty() && !self.mdsl_continues() => break,
                 '{' | '[' | '(' => depth.push((c, at)),
                 '}' | ']' | ')' => {
                     if depth.pop().is_none() {
@@ -547,6 +548,26 @@ impl<'a> Reader<'a> {
             );
         }
         Ok(Lit::Raw(self.text[start..self.pos].trim().to_string()))
+    }
+}
+
+impl Reader<'_> {
+    /// At a line break of bare MDSL: whether the next line goes on with MDSL (a node or attribute
+    /// keyword, a closing brace, a comment) rather than the next entry (`ULTIMATE_GOAL: ...`).
+    fn mdsl_continues(&self) -> bool {
+        let next = self.rest()[1..].trim_start();
+        if next.starts_with(['}', ']', ')']) || next.starts_with("/*") {
+            return true;
+        }
+        let word: String = next
+            .chars()
+            .take_while(|c| c.is_ascii_alphabetic())
+            .collect();
+        !word.is_empty()
+            && NODE_KEYWORDS
+                .iter()
+                .chain(ATTRIBUTE_KEYWORDS.iter())
+                .any(|k| k.eq_ignore_ascii_case(&word))
     }
 }
 

@@ -6,8 +6,9 @@
 //! [`super::literal`] (single, double and triple quotes, multi-line single-quoted strings, escapes,
 //! trailing and missing commas, comments outside strings, bare keys). Keys match ignoring case, spaces
 //! and hyphens (`main_sequence`, `MAIN_SEQUENCE`, `Main Sequence`); a dictionary nested one or two levels
-//! down (`{"plan": {...}}`) is found too. MAIN_SEQUENCE is MDSL text: a string, a list of lines, or MDSL
-//! written without quotes.
+//! down (`{"plan": {...}}`) is found too, and so are the three keys written without a dictionary, as
+//! assignments or labels at the start of lines (`MAIN_SEQUENCE = '''...'''`). MAIN_SEQUENCE is MDSL
+//! text: a string, a list of lines, or MDSL written without quotes.
 
 use super::literal::{Lit, LitError, Reader, Spanned};
 use crate::format::line_col;
@@ -159,6 +160,50 @@ fn search(
     None
 }
 
+/// The keys written as assignments or labels at the start of lines, without a dictionary around them
+/// (`MAIN_SEQUENCE = '''...'''`, `"ULTIMATE_GOAL": "..."`): the entries when all three are there.
+fn assignments(text: &str) -> Option<(Vec<(Spanned, Spanned)>, usize)> {
+    let lower = text.to_ascii_lowercase();
+    let mut entries = Vec::new();
+    let mut first = text.len();
+    for key in KEYS {
+        let k = key.to_ascii_lowercase();
+        let mut from = 0;
+        let mut found = None;
+        while let Some(i) = lower[from..].find(&k).map(|i| i + from) {
+            from = i + k.len();
+            let line_start = lower[..i].rfind('\n').map(|n| n + 1).unwrap_or(0);
+            let lead_ok = text[line_start..i]
+                .chars()
+                .all(|c| c.is_whitespace() || matches!(c, '"' | '\'' | '*' | '-' | '`'));
+            if !lead_ok {
+                continue;
+            }
+            let after = &text[from..];
+            let skip = after
+                .find(|c: char| !matches!(c, '"' | '\'' | '*' | '`' | ' ' | '\t'))
+                .unwrap_or(after.len());
+            if !matches!(after[skip..].chars().next(), Some('=') | Some(':')) {
+                continue;
+            }
+            let mut r = Reader::new(text, from + skip + 1, text.len());
+            if let Ok(v) = r.value() {
+                let key_lit = Spanned {
+                    lit: Lit::Str(key.to_string()),
+                    start: i,
+                    end: from,
+                };
+                found = Some((key_lit, v));
+                break;
+            }
+        }
+        let (k, v) = found?;
+        first = first.min(k.start);
+        entries.push((k, v));
+    }
+    Some((entries, first))
+}
+
 fn error_at(text: &str, at: usize, message: impl Into<String>) -> ReplyError {
     let (line, col) = line_col(text, at);
     ReplyError {
@@ -186,6 +231,9 @@ pub fn parse_reply(text: &str) -> Result<PlanReply, ReplyError> {
     }
     if found.is_none() {
         found = search(text, 0, text.len(), &mut failures, &mut others);
+    }
+    if found.is_none() {
+        found = assignments(text);
     }
     let Some((entries, dict_at)) = found else {
         if let Some(f) = failures.iter().find(|f| f.about_plan).or(failures.first()) {
