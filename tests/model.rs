@@ -235,7 +235,7 @@ fn stream_parsing_is_robust_to_framing_and_split_characters() {
     let cup = find("\u{2615}".as_bytes()) + 2;
     let sun = find("\u{65e5}".as_bytes()) + 1;
     let crlf = find(b"\r\n\r\ndata: [DONE]") + 1;
-    let mut cuts = vec![0, 7, e, cup, sun, crlf, body.len()];
+    let mut cuts = [0, 7, e, cup, sun, crlf, body.len()];
     cuts.sort();
     let chunks: Vec<Vec<u8>> = cuts.windows(2).map(|w| body[w[0]..w[1]].to_vec()).collect();
     let server = TestServer::script(vec![

@@ -115,7 +115,7 @@ pub(crate) fn fmt_duration(d: Duration) -> String {
     let ms = d.as_millis();
     if ms < 1000 {
         format!("{ms} ms")
-    } else if ms % 1000 == 0 {
+    } else if ms.is_multiple_of(1000) {
         format!("{} s", ms / 1000)
     } else {
         format!("{:.1} s", d.as_secs_f64())
@@ -125,7 +125,7 @@ pub(crate) fn fmt_duration(d: Duration) -> String {
 /// `4 MB` for whole mebibytes, else bytes.
 fn fmt_bytes(n: usize) -> String {
     const MB: usize = 1024 * 1024;
-    if n >= MB && n % MB == 0 {
+    if n >= MB && n.is_multiple_of(MB) {
         format!("{} MB", n / MB)
     } else {
         format!("{n} bytes")
