@@ -503,8 +503,7 @@ impl<'a> Reader<'a> {
     fn raw_mdsl(&mut self) -> Result<Lit, LitError> {
         let start = self.pos;
         let mut depth: Vec<(char, usize)> = Vec::new();
-        loop {
-            let Some(c) = self.peek() else { break };
+        while let Some(c) = self.peek() {
             let at = self.pos;
             match c {
                 '"' if !depth.is_empty() => {
@@ -524,10 +523,9 @@ impl<'a> Reader<'a> {
                 '"' | '\'' | ',' if depth.is_empty() => break,
                 '\n' if depth.is_empty() && !self.mdsl_continues() => break,
                 '{' | '[' | '(' => depth.push((c, at)),
+                '}' | ']' | ')' if depth.is_empty() => break,
                 '}' | ']' | ')' => {
-                    if depth.pop().is_none() {
-                        break;
-                    }
+                    depth.pop();
                 }
                 '/' if self.rest().starts_with("/*") => {
                     let body = &self.rest()[2..];
