@@ -16,6 +16,10 @@ use std::collections::HashSet;
 use std::path::PathBuf;
 use std::sync::Arc;
 
+#[path = "chat.rs"]
+mod chat;
+pub use chat::{ChatSession, ModelSettings, ProviderKind};
+
 /// The built-in cafe demo, embedded so the app opens on it anywhere (the files in `scenes/cafe`).
 pub mod demo {
     /// The cafe environment.
@@ -85,7 +89,9 @@ pub struct BtApp {
     screenshot_requested: bool,
     last_autosave: f64,
     autosaved_text: String,
-    chat_input: String,
+    autosaved_chat: ChatSession,
+    chat: chat::ChatState,
+    use_vlm: bool,
     scene_editor: super::scene_editor::SceneEditorState,
     recent: Vec<PathBuf>,
     pending_discard: Option<Pending>,
@@ -185,7 +191,9 @@ impl BtApp {
             screenshot_requested: false,
             last_autosave: 0.0,
             autosaved_text: String::new(),
-            chat_input: String::new(),
+            autosaved_chat: ChatSession::default(),
+            chat: chat::ChatState::new(restored.as_ref().and_then(|s| s.chat.clone())),
+            use_vlm: restored.as_ref().is_some_and(|s| s.use_vlm),
             scene_editor: Default::default(),
             recent: restored
                 .as_ref()
@@ -229,7 +237,10 @@ impl BtApp {
             self.run = None;
             return;
         };
-        let perception = if self.misjudge > 0.0 {
+        self.chat.visual_error = None;
+        let perception = if self.use_vlm {
+            PerceptionKind::Vlm
+        } else if self.misjudge > 0.0 {
             PerceptionKind::Misjudging(self.misjudge)
         } else {
             PerceptionKind::Truth
@@ -406,15 +417,20 @@ impl BtApp {
                 self.reset_run();
             }
             ui.label("Perception");
-            let before = self.misjudge;
+            let before = (self.misjudge, self.use_vlm);
             egui::ComboBox::from_id_salt("perception")
-                .selected_text(if self.misjudge > 0.0 {
+                .selected_text(if self.use_vlm {
+                    "VLM (model in chat settings)".to_string()
+                } else if self.misjudge > 0.0 {
                     format!("truth, misjudge {:.0}%", self.misjudge * 100.0)
                 } else {
                     "ground truth".into()
                 })
                 .show_ui(ui, |ui| {
-                    ui.selectable_value(&mut self.misjudge, 0.0, "ground truth");
+                    if ui.selectable_label(!self.use_vlm && self.misjudge == 0.0, "ground truth").clicked() {
+                        self.use_vlm = false;
+                        self.misjudge = 0.0;
+                    }
                     ui.selectable_value(
                         &mut self.misjudge,
                         0.2,
@@ -425,9 +441,18 @@ impl BtApp {
                         1.0,
                         "truth, always misjudge stained cups",
                     );
-                    ui.add_enabled(false, egui::Button::new("VLM (not built yet)"));
+                    if ui
+                        .selectable_label(self.use_vlm, "VLM (model in chat settings)")
+                        .on_hover_text("Each visual check sends the head-camera image and the node's text to the model")
+                        .clicked()
+                    {
+                        self.use_vlm = true;
+                    }
                 });
-            if self.misjudge != before {
+            if self.use_vlm && self.misjudge != before.0 {
+                self.use_vlm = false;
+            }
+            if (self.misjudge, self.use_vlm) != before {
                 self.reset_run();
             }
         });
@@ -631,20 +656,7 @@ impl BtApp {
         });
         ui.separator();
         match self.left {
-            LeftTab::Chat => {
-                ui.heading("Chat with the planner");
-                ui.label(
-                    "The VLM planner is not built yet: this panel will send your instruction, the scene's \
-                     environment and the pre-prompt to GPT-4o or any OpenAI-compatible server, and compile \
-                     its answer into a tree. Until then, edit the tree in the graph or the text.",
-                );
-                ui.add_enabled(
-                    false,
-                    egui::TextEdit::multiline(&mut self.chat_input)
-                        .hint_text("Instruction (not available yet)"),
-                );
-                ui.add_enabled(false, egui::Button::new("Send"));
-            }
+            LeftTab::Chat => self.chat_panel(ui),
             LeftTab::Scene => self.scene_panel(ui),
         }
     }
@@ -1020,7 +1032,7 @@ impl BtApp {
         if cfg!(target_arch = "wasm32")
             || self.start.no_session
             || now - self.last_autosave < 2.0
-            || self.autosaved_text == self.doc.text
+            || (self.autosaved_text == self.doc.text && self.autosaved_chat == self.chat.session())
         {
             return;
         }
@@ -1033,9 +1045,14 @@ impl BtApp {
             seed: self.seed,
             speed: self.speed,
             misjudge: self.misjudge,
+            chat: Some(self.chat.session()),
+            use_vlm: self.use_vlm,
         };
         match super::session::save(&s) {
-            Ok(()) => self.autosaved_text = self.doc.text.clone(),
+            Ok(()) => {
+                self.autosaved_text = self.doc.text.clone();
+                self.autosaved_chat = self.chat.session();
+            }
             Err(e) => self.status = format!("Autosave failed: {e}"),
         }
     }
@@ -1129,6 +1146,7 @@ impl eframe::App for BtApp {
         #[cfg(not(target_arch = "wasm32"))]
         self.poll_dialog();
         self.discard_prompt(&ctx);
+        self.poll_chat(&ctx);
         if let Some(r) = &mut self.run {
             r.advance(dt, &self.breakpoints);
             if r.playing {

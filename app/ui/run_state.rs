@@ -2,7 +2,7 @@
 //! breakpoints. No egui here; the views read it.
 
 use crate::exec::State;
-use crate::sim::{GroundTruth, Misjudging, Perception, Setup, SimRun, Snapshot};
+use crate::sim::{Deferred, GroundTruth, Misjudging, Perception, Setup, SimRun, Snapshot};
 use crate::tree::{NodeId, Tree};
 use std::collections::HashSet;
 
@@ -13,6 +13,8 @@ pub enum PerceptionKind {
     Truth,
     /// Ground truth that misjudges stained empty cups with this probability.
     Misjudging(f64),
+    /// A VLM answers from the head-camera image; the run waits for each answer.
+    Vlm,
 }
 
 /// What one tick looked like, for scrubbing back to it.
@@ -65,6 +67,7 @@ impl RunState {
         let p: Box<dyn Perception> = match perception {
             PerceptionKind::Truth => Box::new(GroundTruth),
             PerceptionKind::Misjudging(rate) => Box::new(Misjudging::new(rate, seed ^ 0x5eed_cafe)),
+            PerceptionKind::Vlm => Box::new(Deferred::new("vlm")),
         };
         let run = SimRun::new(setup, tree, p, seed)?;
         let mut s = RunState {
@@ -133,11 +136,15 @@ impl RunState {
 
     /// One tick. Returns the nodes that just started running.
     pub fn step_tick(&mut self) -> Vec<NodeId> {
-        if self.finished() {
+        if self.finished() || self.run.waiting().is_some() {
             return Vec::new();
         }
         let before = self.run.exec_events().len();
         self.run.tick();
+        if self.run.mid_tick() {
+            // Stopped part-way for a visual check: the tick's frame is recorded when it completes.
+            return Vec::new();
+        }
         self.record();
         self.run.exec_events()[before..]
             .iter()
@@ -181,6 +188,11 @@ impl RunState {
         self.carry += dt * self.speed as f64;
         let mut n = 0;
         while self.carry >= crate::sim::TICK_DT && n < 200 {
+            if self.run.waiting().is_some() {
+                // Waiting for the model: simulated time stands still.
+                self.carry = 0.0;
+                return;
+            }
             self.carry -= crate::sim::TICK_DT;
             n += 1;
             let started = self.step_tick();

@@ -27,6 +27,12 @@ pub struct Session {
     /// Misjudgement rate (0 = ground truth).
     #[serde(default)]
     pub misjudge: f64,
+    /// The chat: model settings (never the key), the lines shown, the conversation and its versions.
+    #[serde(default)]
+    pub chat: Option<super::app::ChatSession>,
+    /// Visual checks are answered by the VLM.
+    #[serde(default)]
+    pub use_vlm: bool,
 }
 
 fn default_speed() -> f32 {

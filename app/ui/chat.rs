@@ -1,0 +1,812 @@
+//! The chat panel: the planning conversation with the model (streamed replies, parse and verify results,
+//! versions to restore), the model settings (the key lives in memory only), and the visual checks a VLM
+//! answers during a run (image, question, answer). Model calls and renders run off the UI thread; the
+//! panel polls them each frame.
+
+use super::BtApp;
+use crate::model::{spawn_with_wake, ApiKey, Call, CallEvent, Endpoint, Provider, Recording};
+use crate::planner::{Conversation, ConversationData, PromptSet, Settings, TurnOutcome};
+use crate::sim::{Evidence, Judgement};
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+
+/// One line of the chat as shown (and kept in the session; images are not kept).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Entry {
+    /// What the user sent.
+    User(String),
+    /// The model's reply text.
+    Model(String),
+    /// A reply became tree version `version` (1-based in the display).
+    Accepted {
+        /// Index into the conversation's versions.
+        version: usize,
+        /// Verifier warnings, one per line.
+        warnings: String,
+    },
+    /// A reply gave no usable tree; the tree stayed.
+    Rejected(String),
+    /// A call failed.
+    Error(String),
+    /// A note from the app.
+    Info(String),
+    /// A visual check the model answered during a run.
+    Visual {
+        /// The node's text.
+        question: String,
+        /// `yes`, `no` or `cannot judge`.
+        answer: String,
+        /// The model's reason.
+        reason: String,
+        /// Index into [`ChatState::images`] of the image sent, while the app runs.
+        #[serde(skip)]
+        image: Option<usize>,
+    },
+}
+
+/// Which provider answers.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ProviderKind {
+    /// An OpenAI-compatible server at the base URL.
+    OpenAi,
+    /// A recording file (no network).
+    Replay(String),
+}
+
+/// The model settings kept in the session: everything but the key.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct ModelSettings {
+    /// Which provider.
+    pub provider: ProviderKind,
+    /// Base URL of the OpenAI-compatible server.
+    pub base_url: String,
+    /// Model name.
+    pub model: String,
+    /// The planner's settings (retries, automatic feedback and its rounds).
+    pub planner: Settings,
+    /// Stream replies token by token.
+    pub stream: bool,
+}
+
+impl Default for ModelSettings {
+    fn default() -> Self {
+        let e = Endpoint::from_env();
+        ModelSettings {
+            provider: ProviderKind::OpenAi,
+            base_url: e.base_url,
+            model: e.model,
+            planner: Settings::default(),
+            stream: true,
+        }
+    }
+}
+
+/// What the chat keeps in the session file.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default)]
+pub struct ChatSession {
+    /// The model settings (no key).
+    pub settings: ModelSettings,
+    /// The lines shown.
+    pub entries: Vec<Entry>,
+    /// The planning conversation (history and versions).
+    pub conversation: Option<ConversationData>,
+}
+
+/// What a running call is for.
+enum Purpose {
+    Plan,
+}
+
+/// A visual check being answered off the UI thread.
+struct VisualJob {
+    question: String,
+    rx: std::sync::mpsc::Receiver<Result<(Judgement, Evidence), String>>,
+}
+
+/// The chat's state.
+pub struct ChatState {
+    /// Settings kept in the session.
+    pub settings: ModelSettings,
+    /// The API key typed in Settings: memory only, never saved. Empty: `OPENAI_API_KEY` is used.
+    pub api_key: String,
+    /// The settings window is open.
+    pub show_settings: bool,
+    /// The message being typed.
+    pub input: String,
+    /// The lines shown.
+    pub entries: Vec<Entry>,
+    /// PNG images of visual checks, for the entries that show them.
+    pub images: Vec<Vec<u8>>,
+    textures: Vec<Option<egui::TextureHandle>>,
+    conversation: Option<Conversation>,
+    restored: Option<ConversationData>,
+    call: Option<(Call, Purpose)>,
+    streaming: String,
+    status: String,
+    visual: Option<VisualJob>,
+    /// Why the last visual check could not be evaluated; the run waits until the user retries.
+    pub visual_error: Option<String>,
+    replay: Option<(String, Arc<Provider>)>,
+}
+
+impl ChatState {
+    /// A chat restored from the session (or empty).
+    pub fn new(session: Option<ChatSession>) -> ChatState {
+        let s = session.unwrap_or_default();
+        ChatState {
+            settings: s.settings,
+            api_key: String::new(),
+            show_settings: false,
+            input: String::new(),
+            entries: s.entries,
+            images: Vec::new(),
+            textures: Vec::new(),
+            conversation: None,
+            restored: s.conversation,
+            call: None,
+            streaming: String::new(),
+            status: String::new(),
+            visual: None,
+            visual_error: None,
+            replay: None,
+        }
+    }
+
+    /// What goes into the session file.
+    pub fn session(&self) -> ChatSession {
+        ChatSession {
+            settings: self.settings.clone(),
+            entries: self.entries.clone(),
+            conversation: self
+                .conversation
+                .as_ref()
+                .map(|c| c.data().clone())
+                .or_else(|| self.restored.clone()),
+        }
+    }
+
+    /// The provider the settings describe.
+    pub fn provider(&mut self) -> Result<Arc<Provider>, String> {
+        match &self.settings.provider {
+            ProviderKind::OpenAi => {
+                let key =
+                    ApiKey::new(self.api_key.clone()).or_else(|| Endpoint::from_env().api_key);
+                Ok(Arc::new(Provider::openai(Endpoint::new(
+                    &self.settings.base_url,
+                    &self.settings.model,
+                    key,
+                ))))
+            }
+            ProviderKind::Replay(file) => {
+                if let Some((f, p)) = &self.replay {
+                    if f == file {
+                        return Ok(p.clone());
+                    }
+                }
+                let rec = load_recording(file)?;
+                let p = Arc::new(Provider::replay(rec));
+                self.replay = Some((file.clone(), p.clone()));
+                Ok(p)
+            }
+        }
+    }
+}
+
+#[cfg(not(target_arch = "wasm32"))]
+fn load_recording(file: &str) -> Result<Recording, String> {
+    Recording::load(file).map_err(|e| format!("{file}: {e}"))
+}
+
+#[cfg(target_arch = "wasm32")]
+fn load_recording(file: &str) -> Result<Recording, String> {
+    Err(format!(
+        "{file}: reading recordings from disk needs the native app"
+    ))
+}
+
+fn prompts_for(app: &BtApp) -> Result<PromptSet, String> {
+    #[cfg(not(target_arch = "wasm32"))]
+    {
+        crate::planner::load_prompts(None, app.doc.scene_dir.as_deref()).map_err(|e| e.to_string())
+    }
+    #[cfg(target_arch = "wasm32")]
+    {
+        let _ = app;
+        Ok(PromptSet::builtin())
+    }
+}
+
+fn wake(ctx: &egui::Context) -> crate::model::Wake {
+    let ctx = ctx.clone();
+    Arc::new(move || ctx.request_repaint())
+}
+
+impl BtApp {
+    fn conversation(&mut self) -> Result<&mut Conversation, String> {
+        if self.chat.conversation.is_none() {
+            let prompts = prompts_for(self)?;
+            let env = self.doc.scene.environment.clone();
+            let actions = self.doc.scene.actions.clone();
+            let c = match self.chat.restored.take() {
+                Some(data) => Conversation::resume(prompts, env, actions, data),
+                None => {
+                    Conversation::new(prompts, env, actions, self.chat.settings.planner.clone())
+                }
+            };
+            self.chat.conversation = Some(c);
+        }
+        let settings = self.chat.settings.planner.clone();
+        let c = self.chat.conversation.as_mut().ok_or("no conversation")?;
+        c.set_settings(settings);
+        Ok(c)
+    }
+
+    /// Sends the typed message: the first one with the pre-prompt, later ones as feedback on the tree.
+    pub fn send_chat(&mut self, ctx: &egui::Context) {
+        let text = self.chat.input.trim().to_string();
+        if text.is_empty() || self.chat.call.is_some() {
+            return;
+        }
+        let current = self.doc.text.clone();
+        let req = match self
+            .conversation()
+            .and_then(|c| c.ask(&text, Some(&current)).map_err(|e| e.to_string()))
+        {
+            Ok(r) => r,
+            Err(e) => {
+                self.chat.entries.push(Entry::Error(e));
+                return;
+            }
+        };
+        let provider = match self.chat.provider() {
+            Ok(p) => p,
+            Err(e) => {
+                self.chat.entries.push(Entry::Error(e));
+                if let Some(c) = &mut self.chat.conversation {
+                    c.cancel();
+                }
+                return;
+            }
+        };
+        self.chat.entries.push(Entry::User(text));
+        self.chat.input.clear();
+        self.chat.streaming.clear();
+        self.chat.status = format!("asking {} …", provider.describe());
+        let stream = self.chat.settings.stream;
+        self.chat.call = Some((
+            spawn_with_wake(provider, req, stream, wake(ctx)),
+            Purpose::Plan,
+        ));
+    }
+
+    /// Cancels the call in flight.
+    pub fn cancel_chat(&mut self) {
+        if let Some((call, _)) = &self.chat.call {
+            call.cancel();
+        }
+    }
+
+    /// Polls the planning call and the visual check in flight; starts a visual check when the run waits.
+    pub fn poll_chat(&mut self, ctx: &egui::Context) {
+        self.poll_plan_call(ctx);
+        self.poll_visual(ctx);
+    }
+
+    fn poll_plan_call(&mut self, ctx: &egui::Context) {
+        let Some((call, _)) = &mut self.chat.call else {
+            return;
+        };
+        for e in call.poll() {
+            match e {
+                CallEvent::Delta(d) => self.chat.streaming.push_str(&d),
+                other => self.chat.status = other.to_string(),
+            }
+        }
+        let Some(result) = call.result() else {
+            return;
+        };
+        self.chat.call = None;
+        self.chat.status.clear();
+        let streamed = std::mem::take(&mut self.chat.streaming);
+        let reply = match result {
+            Ok(r) => r,
+            Err(e) => {
+                if !streamed.is_empty() {
+                    self.chat.entries.push(Entry::Model(streamed));
+                }
+                self.chat.entries.push(Entry::Error(e.to_string()));
+                if let Some(c) = &mut self.chat.conversation {
+                    c.cancel();
+                }
+                return;
+            }
+        };
+        self.chat.entries.push(Entry::Model(reply.text.clone()));
+        let Some(conv) = &mut self.chat.conversation else {
+            return;
+        };
+        match conv.receive(&reply.text) {
+            TurnOutcome::Accepted {
+                version_index,
+                mdsl,
+                warnings,
+                ..
+            } => {
+                let warnings = warnings
+                    .iter()
+                    .map(|w| w.to_string())
+                    .collect::<Vec<_>>()
+                    .join("\n");
+                self.chat.entries.push(Entry::Accepted {
+                    version: version_index,
+                    warnings,
+                });
+                self.load_version_text(mdsl);
+                self.status = format!(
+                    "The model's tree is version {}; changes since the last version are outlined in red.",
+                    version_index + 1
+                );
+            }
+            TurnOutcome::Rejected { reason, feedback } => {
+                self.chat.entries.push(Entry::Rejected(reason));
+                if let Some(req) = feedback {
+                    match self.chat.provider() {
+                        Ok(p) => {
+                            self.chat.entries.push(Entry::Info(
+                                "Sent the reasons back to the model (automatic feedback).".into(),
+                            ));
+                            let stream = self.chat.settings.stream;
+                            self.chat.call =
+                                Some((spawn_with_wake(p, req, stream, wake(ctx)), Purpose::Plan));
+                        }
+                        Err(e) => self.chat.entries.push(Entry::Error(e)),
+                    }
+                }
+            }
+        }
+    }
+
+    /// Puts a version's tree into the editor (undoable; the previous tree is kept for the red outlines).
+    fn load_version_text(&mut self, mdsl: String) {
+        self.doc.text = mdsl;
+        self.doc.text_changed();
+        self.reset_run();
+    }
+
+    fn poll_visual(&mut self, ctx: &egui::Context) {
+        if let Some(job) = &self.chat.visual {
+            match job.rx.try_recv() {
+                Ok(result) => {
+                    let question = job.question.clone();
+                    self.chat.visual = None;
+                    self.visual_done(question, result);
+                }
+                Err(std::sync::mpsc::TryRecvError::Empty) => {}
+                Err(std::sync::mpsc::TryRecvError::Disconnected) => {
+                    self.chat.visual = None;
+                    self.chat.visual_error = Some("the visual check's worker stopped".into());
+                }
+            }
+            return;
+        }
+        if self.chat.visual_error.is_some() {
+            return;
+        }
+        let Some(pending) = self.run.as_ref().and_then(|r| r.run.waiting().cloned()) else {
+            return;
+        };
+        let provider = match self.chat.provider() {
+            Ok(p) => p,
+            Err(e) => {
+                self.chat.visual_error = Some(e);
+                return;
+            }
+        };
+        let prompts = match prompts_for(self) {
+            Ok(p) => p,
+            Err(e) => {
+                self.chat.visual_error = Some(e);
+                return;
+            }
+        };
+        self.chat.status = format!("asking the model: \"{}\" …", pending.question.text);
+        self.chat.visual = Some(start_visual(pending, provider, prompts, wake(ctx)));
+    }
+
+    fn visual_done(&mut self, question: String, result: Result<(Judgement, Evidence), String>) {
+        self.chat.status.clear();
+        match result {
+            Ok((judgement, evidence)) => {
+                let (answer, reason) = match &judgement {
+                    Judgement::Yes(r) => ("yes", r.clone()),
+                    Judgement::No(r) => ("no", r.clone()),
+                    Judgement::CannotJudge(r) => ("cannot judge", r.clone()),
+                    Judgement::Pending => ("pending", String::new()),
+                };
+                self.chat.images.push(evidence.image_png.clone());
+                self.chat.entries.push(Entry::Visual {
+                    question,
+                    answer: answer.into(),
+                    reason,
+                    image: Some(self.chat.images.len() - 1),
+                });
+                if let Some(r) = &mut self.run {
+                    r.run.answer(judgement, Some(evidence));
+                }
+            }
+            Err(e) => {
+                self.chat.entries.push(Entry::Error(e.clone()));
+                self.chat.visual_error = Some(e);
+                if let Some(r) = &mut self.run {
+                    r.playing = false;
+                    r.paused_because = Some("a visual check could not be evaluated".into());
+                }
+            }
+        }
+    }
+
+    /// The chat panel.
+    pub fn chat_panel(&mut self, ui: &mut egui::Ui) {
+        let ctx = ui.ctx().clone();
+        ui.horizontal(|ui| {
+            ui.heading("Chat with the planner");
+            if ui.button("⚙ Settings").clicked() {
+                self.chat.show_settings = !self.chat.show_settings;
+            }
+        });
+        ui.label(
+            egui::RichText::new(match &self.chat.settings.provider {
+                ProviderKind::OpenAi => format!(
+                    "{} at {}",
+                    self.chat.settings.model, self.chat.settings.base_url
+                ),
+                ProviderKind::Replay(f) => format!("replay of {f}"),
+            })
+            .small()
+            .weak(),
+        );
+        self.versions_bar(ui);
+        ui.separator();
+        let input_height = 90.0;
+        egui::ScrollArea::vertical()
+            .id_salt("chat_log")
+            .max_height((ui.available_height() - input_height).max(80.0))
+            .stick_to_bottom(true)
+            .show(ui, |ui| {
+                for i in 0..self.chat.entries.len() {
+                    self.entry_ui(ui, i);
+                }
+                if self.chat.call.is_some() {
+                    ui.add(egui::Spinner::new());
+                    if !self.chat.streaming.is_empty() {
+                        ui.label(
+                            egui::RichText::new(&self.chat.streaming)
+                                .monospace()
+                                .small(),
+                        );
+                    }
+                }
+            });
+        if !self.chat.status.is_empty() {
+            ui.label(egui::RichText::new(&self.chat.status).weak());
+        }
+        if let Some(e) = self.chat.visual_error.clone() {
+            ui.colored_label(egui::Color32::from_rgb(0xe5, 0x48, 0x48), &e);
+            if ui.button("Retry the visual check").clicked() {
+                self.chat.visual_error = None;
+            }
+        }
+        let edit = ui.add(
+            egui::TextEdit::multiline(&mut self.chat.input)
+                .desired_rows(2)
+                .desired_width(f32::INFINITY)
+                .hint_text("Tell the robot what to do, e.g. \"throw away all cups on the table\" (Ctrl+Enter sends)"),
+        );
+        let send_key = edit.has_focus()
+            && ui.input(|i| i.key_pressed(egui::Key::Enter) && i.modifiers.command);
+        ui.horizontal(|ui| {
+            let busy = self.chat.call.is_some();
+            if ui
+                .add_enabled(
+                    !busy && !self.chat.input.trim().is_empty(),
+                    egui::Button::new("Send"),
+                )
+                .clicked()
+                || (send_key && !busy)
+            {
+                self.send_chat(&ctx);
+            }
+            if busy && ui.button("Cancel").clicked() {
+                self.cancel_chat();
+            }
+            if ui
+                .add_enabled(!busy, egui::Button::new("New conversation"))
+                .on_hover_text("Forget the conversation (the tree stays)")
+                .clicked()
+            {
+                if let Some(c) = &mut self.chat.conversation {
+                    c.clear();
+                }
+                self.chat.restored = None;
+                self.chat
+                    .entries
+                    .push(Entry::Info("New conversation.".into()));
+            }
+        });
+        if self.chat.show_settings {
+            self.settings_window(&ctx);
+        }
+    }
+
+    fn versions_bar(&mut self, ui: &mut egui::Ui) {
+        let n = self
+            .chat
+            .conversation
+            .as_ref()
+            .map(|c| c.versions().len())
+            .or_else(|| self.chat.restored.as_ref().map(|d| d.versions.len()))
+            .unwrap_or(0);
+        if n == 0 {
+            return;
+        }
+        ui.horizontal_wrapped(|ui| {
+            ui.label("Versions:");
+            for i in 0..n {
+                if ui
+                    .small_button(format!("v{}", i + 1))
+                    .on_hover_text("Restore this version of the tree (undoable)")
+                    .clicked()
+                {
+                    self.restore_version(i);
+                }
+            }
+        });
+    }
+
+    /// Restores tree version `i` from the conversation.
+    pub fn restore_version(&mut self, i: usize) {
+        let text = match self.conversation() {
+            Ok(c) => c.restore(i).map(|v| v.mdsl.clone()),
+            Err(e) => {
+                self.chat.entries.push(Entry::Error(e));
+                return;
+            }
+        };
+        if let Some(t) = text {
+            self.load_version_text(t);
+            self.status = format!("Restored version {} of the tree.", i + 1);
+        }
+    }
+
+    fn entry_ui(&mut self, ui: &mut egui::Ui, i: usize) {
+        let red = egui::Color32::from_rgb(0xe5, 0x48, 0x48);
+        match self.chat.entries[i].clone() {
+            Entry::User(t) => {
+                ui.label(egui::RichText::new(format!("You: {t}")).strong());
+            }
+            Entry::Model(t) => {
+                egui::CollapsingHeader::new(format!("Model reply ({} characters)", t.len()))
+                    .id_salt(("reply", i))
+                    .default_open(false)
+                    .show(ui, |ui| {
+                        ui.label(egui::RichText::new(t).monospace().small());
+                    });
+            }
+            Entry::Accepted { version, warnings } => {
+                ui.horizontal(|ui| {
+                    ui.colored_label(
+                        egui::Color32::from_rgb(0x3c, 0xa0, 0x50),
+                        format!("✔ Tree version {} verified and loaded.", version + 1),
+                    );
+                    if ui.small_button("Restore").clicked() {
+                        self.restore_version(version);
+                    }
+                });
+                if !warnings.is_empty() {
+                    ui.colored_label(egui::Color32::from_rgb(0xe0, 0xa0, 0x20), warnings);
+                }
+            }
+            Entry::Rejected(r) => {
+                ui.colored_label(
+                    red,
+                    format!("✘ No usable tree; the current tree stays.\n{r}"),
+                );
+            }
+            Entry::Error(e) => {
+                ui.colored_label(red, e);
+            }
+            Entry::Info(t) => {
+                ui.label(egui::RichText::new(t).weak());
+            }
+            Entry::Visual {
+                question,
+                answer,
+                reason,
+                image,
+            } => {
+                ui.group(|ui| {
+                    ui.label(format!("Visual check: \"{question}\""));
+                    if let Some(k) = image {
+                        if let Some(tex) = self.texture(ui.ctx(), k) {
+                            ui.image((tex.id(), egui::vec2(192.0, 144.0)));
+                        }
+                    }
+                    ui.label(egui::RichText::new(format!("→ {answer}: {reason}")).strong());
+                });
+            }
+        }
+    }
+
+    fn texture(&mut self, ctx: &egui::Context, k: usize) -> Option<egui::TextureHandle> {
+        if self.chat.textures.len() <= k {
+            self.chat.textures.resize(k + 1, None);
+        }
+        if self.chat.textures[k].is_none() {
+            let png = self.chat.images.get(k)?;
+            let (w, h, rgba) = decode_png(png)?;
+            let img = egui::ColorImage::from_rgba_unmultiplied([w, h], &rgba);
+            self.chat.textures[k] =
+                Some(ctx.load_texture(format!("visual-{k}"), img, egui::TextureOptions::LINEAR));
+        }
+        self.chat.textures[k].clone()
+    }
+
+    fn settings_window(&mut self, ctx: &egui::Context) {
+        let mut open = true;
+        egui::Window::new("Model settings")
+            .open(&mut open)
+            .resizable(false)
+            .show(ctx, |ui| {
+                let s = &mut self.chat.settings;
+                ui.horizontal(|ui| {
+                    ui.radio_value(&mut s.provider, ProviderKind::OpenAi, "OpenAI-compatible server");
+                    let is_replay = matches!(s.provider, ProviderKind::Replay(_));
+                    if ui.radio(is_replay, "Replay a recording").clicked() && !is_replay {
+                        s.provider = ProviderKind::Replay(String::new());
+                    }
+                });
+                match &mut s.provider {
+                    ProviderKind::OpenAi => {
+                        egui::Grid::new("model_settings").num_columns(2).show(ui, |ui| {
+                            ui.label("Base URL");
+                            ui.text_edit_singleline(&mut s.base_url);
+                            ui.end_row();
+                            ui.label("Model");
+                            ui.text_edit_singleline(&mut s.model);
+                            ui.end_row();
+                            ui.label("API key");
+                            ui.add(
+                                egui::TextEdit::singleline(&mut self.chat.api_key)
+                                    .password(true)
+                                    .hint_text("empty: OPENAI_API_KEY"),
+                            );
+                            ui.end_row();
+                        });
+                        ui.label(
+                            egui::RichText::new(
+                                "The key stays in memory and is never written to any file. Azure OpenAI: \
+                                 https://NAME.openai.azure.com/openai/deployments/DEPLOYMENT; Ollama: \
+                                 http://localhost:11434/v1; vLLM: http://localhost:8000/v1.",
+                            )
+                            .small()
+                            .weak(),
+                        );
+                    }
+                    ProviderKind::Replay(file) => {
+                        ui.horizontal(|ui| {
+                            ui.label("Recording file");
+                            ui.text_edit_singleline(file);
+                        });
+                        self.chat.replay = None;
+                    }
+                }
+                ui.separator();
+                let p = &mut s.planner;
+                ui.horizontal(|ui| {
+                    ui.label("Retries in the template");
+                    ui.add(egui::DragValue::new(&mut p.retries).range(1..=100));
+                });
+                ui.checkbox(
+                    &mut p.auto_feedback,
+                    "Send unusable replies' reasons back to the model automatically",
+                );
+                ui.add_enabled_ui(p.auto_feedback, |ui| {
+                    ui.horizontal(|ui| {
+                        ui.label("At most");
+                        ui.add(egui::DragValue::new(&mut p.feedback_rounds).range(1..=10));
+                        ui.label("rounds per message");
+                    });
+                });
+                ui.checkbox(&mut s.stream, "Stream replies as they are written");
+            });
+        if !open {
+            self.chat.show_settings = false;
+        }
+    }
+}
+
+/// Decodes a PNG into width, height and RGBA8 pixels.
+pub fn decode_png(bytes: &[u8]) -> Option<(usize, usize, Vec<u8>)> {
+    let mut decoder = png::Decoder::new(std::io::Cursor::new(bytes));
+    decoder.set_transformations(png::Transformations::EXPAND);
+    let mut reader = decoder.read_info().ok()?;
+    let mut buf = vec![0; reader.output_buffer_size()?];
+    let info = reader.next_frame(&mut buf).ok()?;
+    let (w, h) = (info.width as usize, info.height as usize);
+    let rgba = match info.color_type {
+        png::ColorType::Rgba => buf[..w * h * 4].to_vec(),
+        png::ColorType::Rgb => buf[..w * h * 3]
+            .chunks(3)
+            .flat_map(|c| [c[0], c[1], c[2], 255])
+            .collect(),
+        _ => return None,
+    };
+    Some((w, h, rgba))
+}
+
+#[cfg(not(target_arch = "wasm32"))]
+fn start_visual(
+    pending: crate::sim::PendingQuestion,
+    provider: Arc<Provider>,
+    prompts: PromptSet,
+    wake: crate::model::Wake,
+) -> VisualJob {
+    let (tx, rx) = std::sync::mpsc::channel();
+    let question = pending.question.text.clone();
+    std::thread::spawn(move || {
+        let result = visual_blocking(&pending, provider, &prompts);
+        let _ = tx.send(result);
+        wake();
+    });
+    VisualJob { question, rx }
+}
+
+/// Renders the head camera and asks the model, on a worker thread (one renderer per app, opened once).
+#[cfg(not(target_arch = "wasm32"))]
+fn visual_blocking(
+    pending: &crate::sim::PendingQuestion,
+    provider: Arc<Provider>,
+    prompts: &PromptSet,
+) -> Result<(Judgement, Evidence), String> {
+    use crate::render::{encode_png, OffscreenRenderer};
+    use crate::vision::{evidence, failure_message, judgement_of, request_for, IMAGE_SIZE};
+    use std::sync::{Mutex, OnceLock};
+    static RENDERER: OnceLock<Mutex<Result<OffscreenRenderer, String>>> = OnceLock::new();
+    let cell =
+        RENDERER.get_or_init(|| Mutex::new(OffscreenRenderer::new().map_err(|e| e.to_string())));
+    let (w, h) = IMAGE_SIZE;
+    let rgba = {
+        let mut guard = cell.lock().map_err(|_| "the renderer is unavailable")?;
+        let r = guard
+            .as_mut()
+            .map_err(|e| format!("visual checks need a renderer for the camera image: {e}"))?;
+        r.render(&pending.scene, &pending.camera, w, h)
+            .map_err(|e| format!("rendering the head camera: {e}"))?
+    };
+    let png = encode_png(w, h, &rgba).map_err(|e| e.to_string())?;
+    let req = request_for(prompts, pending, &png);
+    let reply = crate::model::spawn(provider, req.clone(), false)
+        .wait()
+        .map_err(|e| failure_message(&pending.question.text, &e))?;
+    Ok((judgement_of(&reply.text), evidence(&req, png, &reply)))
+}
+
+#[cfg(target_arch = "wasm32")]
+fn start_visual(
+    pending: crate::sim::PendingQuestion,
+    _provider: Arc<Provider>,
+    _prompts: PromptSet,
+    _wake: crate::model::Wake,
+) -> VisualJob {
+    let (tx, rx) = std::sync::mpsc::channel();
+    let _ = tx.send(Err(
+        "VLM visual checks are not available in the browser build yet (rendering the camera image there is not built); use ground truth"
+            .to_string(),
+    ));
+    VisualJob {
+        question: pending.question.text,
+        rx,
+    }
+}
