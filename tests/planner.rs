@@ -764,6 +764,14 @@ fn the_compiled_tree_has_the_retry_count_and_positions_of_its_text() {
         "{}",
         mdsl::print(&t)
     );
+    // A backslash before a star would make a comment marker once backslashes are replaced.
+    r.ultimate_goal = "\\*".into();
+    let t = compile(&r, 10).unwrap();
+    assert!(
+        mdsl::print(&t).contains("[GoalCheck, \"/ *\", \"table_area\"]"),
+        "{}",
+        mdsl::print(&t)
+    );
 }
 
 #[test]
