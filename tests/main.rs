@@ -18,5 +18,6 @@ mod scene_edit;
 mod sim;
 mod support;
 mod ui_app;
+mod ui_chat;
 mod ui_graph;
 mod verify;

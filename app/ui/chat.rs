@@ -243,6 +243,21 @@ impl BtApp {
         Ok(c)
     }
 
+    /// The model settings (the settings window edits them; tests set a local server).
+    pub fn model_settings_mut(&mut self) -> &mut ModelSettings {
+        &mut self.chat.settings
+    }
+
+    /// The message being typed in the chat.
+    pub fn chat_input_mut(&mut self) -> &mut String {
+        &mut self.chat.input
+    }
+
+    /// The chat's lines.
+    pub fn chat_entries(&self) -> &[Entry] {
+        &self.chat.entries
+    }
+
     /// Sends the typed message: the first one with the pre-prompt, later ones as feedback on the tree.
     pub fn send_chat(&mut self, ctx: &egui::Context) {
         let text = self.chat.input.trim().to_string();

@@ -1,0 +1,168 @@
+//! The app's chat against a local OpenAI-compatible server: a reply becomes a verified tree version, a
+//! broken reply is shown with its reason and the tree stays, earlier versions can be restored.
+
+use super::support::openai_server::{Reply, TestServer};
+use bt_builder::ui::{BtApp, ChatEntry, ProviderKind, StartOptions};
+use egui_kittest::kittest::Queryable;
+use egui_kittest::Harness;
+
+const GOOD: &str = "Here is the plan.\n```python\n{\n    \"MAIN_SEQUENCE\": 'sequence {\n        action [PickUp, \"cup\", \"table\", \"table_area\"]\n        action [ThrowAway, \"cup\", \"trash_can\", \"trash_area\"]\n    }',\n    \"ULTIMATE_GOAL\": \"there are no cups on the table\"\n    \"WHERE_TO_CHECK_GOAL\": \"table_area\"\n}\n```";
+
+fn app(server: &TestServer) -> Harness<'static, BtApp> {
+    let mut h = Harness::builder()
+        .with_size([1600.0, 960.0])
+        .build_eframe(|cc| {
+            BtApp::new(
+                cc,
+                StartOptions {
+                    no_session: true,
+                    ..Default::default()
+                },
+            )
+        });
+    let s = h.state_mut().model_settings_mut();
+    s.provider = ProviderKind::OpenAi;
+    s.base_url = server.url();
+    s.model = "test-model".into();
+    h.run_steps(2);
+    h
+}
+
+/// Frames until the chat has `n` entries matching `pred` (the call runs on its own thread).
+fn until(h: &mut Harness<'static, BtApp>, pred: impl Fn(&[ChatEntry]) -> bool) {
+    for _ in 0..500 {
+        h.step();
+        if pred(h.state().chat_entries()) {
+            return;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    panic!("the chat did not get there: {:?}", h.state().chat_entries());
+}
+
+fn send(h: &mut Harness<'static, BtApp>, text: &str) {
+    *h.state_mut().chat_input_mut() = text.into();
+    h.run_steps(1);
+    h.get_by_label("Send").click();
+    h.run_steps(1);
+}
+
+#[test]
+fn a_reply_becomes_a_tree_version_and_a_broken_one_leaves_the_tree() {
+    let server = TestServer::start(|req, n| {
+        let body = req.body_text();
+        if n == 0 {
+            assert!(
+                body.contains("throw away the cup"),
+                "the instruction is sent"
+            );
+            assert!(
+                body.contains("PourIntoBucket"),
+                "the node definitions are sent"
+            );
+            Reply::sse_deltas(&[&GOOD[..40], &GOOD[40..]], true)
+        } else {
+            Reply::completion("I cannot help with that.")
+        }
+    });
+    let mut h = app(&server);
+    let before = h.state().document().text.clone();
+    send(&mut h, "throw away the cup");
+    until(&mut h, |e| {
+        e.iter().any(|x| matches!(x, ChatEntry::Accepted { .. }))
+    });
+    let text = h.state().document().text.clone();
+    assert_ne!(text, before);
+    assert!(
+        text.contains("retry [10]") && text.contains("GoalCheck"),
+        "{text}"
+    );
+    assert!(
+        !h.state().document().changed_nodes().is_empty(),
+        "what changed since the last version is marked"
+    );
+    h.run_steps(2);
+    h.get_by_label("v1");
+    // Feedback the model cannot turn into a tree: the reason is shown, the tree stays.
+    send(&mut h, "also wipe the table afterwards");
+    until(&mut h, |e| {
+        e.iter().any(|x| matches!(x, ChatEntry::Rejected(_)))
+    });
+    assert_eq!(h.state().document().text, text, "the current tree stays");
+    let requests = server.requests();
+    assert_eq!(requests.len(), 2);
+    let second = requests[1].json();
+    let msgs = second["messages"].as_array().unwrap();
+    assert!(
+        msgs.len() > 4,
+        "the conversation is kept: the feedback follows the history"
+    );
+    assert!(requests[1]
+        .body_text()
+        .contains("also wipe the table afterwards"));
+    // Restoring a version after editing the tree by hand.
+    h.state_mut().restore_version(0);
+    h.run_steps(1);
+    assert_eq!(h.state().document().text, text);
+}
+
+#[test]
+fn an_unreachable_server_is_reported_in_the_chat() {
+    let server = TestServer::start(|_, _| Reply::completion("unused"));
+    let mut h = app(&server);
+    h.state_mut().model_settings_mut().base_url = TestServer::closed_url();
+    let before = h.state().document().text.clone();
+    send(&mut h, "throw away the cup");
+    until(&mut h, |e| {
+        e.iter().any(|x| matches!(x, ChatEntry::Error(_)))
+    });
+    let err = h
+        .state()
+        .chat_entries()
+        .iter()
+        .find_map(|x| match x {
+            ChatEntry::Error(e) => Some(e.clone()),
+            _ => None,
+        })
+        .unwrap();
+    assert!(err.contains("cannot reach"), "{err}");
+    assert_eq!(h.state().document().text, before);
+}
+
+#[test]
+fn with_vlm_perception_a_visual_check_shows_its_image_and_answer_and_decides_the_node() {
+    let server = TestServer::start(|req, _| {
+        let body = req.body_text();
+        assert!(
+            body.contains("data:image/png;base64,"),
+            "the camera image is sent"
+        );
+        assert!(body.contains("there are no cups on the table"));
+        Reply::completion(r#"{"answer": "yes", "reason": "the table top is empty"}"#)
+    });
+    let mut h = app(&server);
+    h.get_by_value("ground truth").click();
+    h.run_steps(2);
+    h.get_by_label("VLM (model in chat settings)").click();
+    h.run_steps(2);
+    h.get_by_label("▶ Play").click();
+    until(&mut h, |e| {
+        e.iter().any(
+            |x| matches!(x, ChatEntry::Visual { answer, image: Some(_), .. } if answer == "yes"),
+        )
+    });
+    for _ in 0..200 {
+        h.step();
+        if h.state().run_state().is_some_and(|r| r.finished()) {
+            break;
+        }
+    }
+    let run = h.state().run_state().unwrap();
+    assert_eq!(
+        run.root(),
+        bt_builder::exec::State::Succeeded,
+        "the goal check's yes ends the tree"
+    );
+    assert_eq!(run.run.visual_records().len(), 1);
+    assert_eq!(server.requests().len(), 1);
+}
