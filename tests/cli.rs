@@ -336,3 +336,54 @@ fn the_app_takes_a_screenshot_of_its_own_window_under_xvfb() {
         "a whole window"
     );
 }
+
+#[test]
+fn plan_replays_the_shipped_example_recording_offline_into_the_shipped_tree() {
+    let out = std::env::temp_dir().join(format!("bt-planned-{}.mdsl", std::process::id()));
+    let o = bin()
+        .current_dir(root())
+        .env_remove("OPENAI_API_KEY")
+        .env_remove("OPENAI_BASE_URL")
+        .args([
+            "plan",
+            "--scene",
+            "scenes/cafe",
+            "--provider",
+            "replay:scenes/cafe/replays/clear_cups.json",
+            "--instruction",
+            "Throw away all cups on the table. If a cup has liquid in it, pour the liquid into the bucket first.",
+            "-o",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let planned = std::fs::read_to_string(&out).unwrap();
+    let shipped =
+        std::fs::read_to_string(root().join("scenes/cafe/trees/clear_cups.mdsl")).unwrap();
+    let body: String = shipped
+        .lines()
+        .skip_while(|l| !l.starts_with("root"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    assert_eq!(
+        planned, body,
+        "the example reply compiles into the paper's tree"
+    );
+    let rec = std::fs::read_to_string(root().join("scenes/cafe/replays/clear_cups.json")).unwrap();
+    assert!(
+        rec.contains("NOT produced by a real model"),
+        "the example says what it is"
+    );
+    let _ = std::fs::remove_file(&out);
+    // Without a provider and without a server in the environment, plan says how to choose one.
+    let o = bin()
+        .current_dir(root())
+        .env_remove("OPENAI_API_KEY")
+        .env_remove("OPENAI_BASE_URL")
+        .args(["plan", "--scene", "scenes/cafe", "--instruction", "x"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).contains("OPENAI_API_KEY"), "{}", text(&o));
+}
