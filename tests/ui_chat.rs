@@ -67,10 +67,23 @@ fn a_reply_becomes_a_tree_version_and_a_broken_one_leaves_the_tree() {
     });
     let mut h = app(&server);
     let before = h.state().document().text.clone();
+    h.state_mut().chat_mut().api_key = "sk-MARKER-ui-chat-1234".into();
+    h.state_mut().chat_mut().set_recording(true);
     send(&mut h, "throw away the cup");
     until(&mut h, |e| {
         e.iter().any(|x| matches!(x, ChatEntry::Accepted { .. }))
     });
+    let rec = h.state_mut().chat_mut().recording().unwrap();
+    assert_eq!(rec.exchanges.len(), 1, "the exchange is recorded");
+    assert!(
+        !rec.to_json_string().contains("MARKER"),
+        "a recording never holds the key"
+    );
+    assert_eq!(
+        server.requests()[0].header("authorization"),
+        Some("Bearer sk-MARKER-ui-chat-1234"),
+        "the key typed in Settings is sent"
+    );
     let text = h.state().document().text.clone();
     assert_ne!(text, before);
     assert!(

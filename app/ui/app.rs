@@ -18,7 +18,7 @@ use std::sync::Arc;
 
 #[path = "chat.rs"]
 mod chat;
-pub use chat::{ChatSession, Entry as ChatEntry, ModelSettings, ProviderKind};
+pub use chat::{ChatSession, ChatState, Entry as ChatEntry, ModelSettings, ProviderKind};
 
 /// The built-in cafe demo, embedded so the app opens on it anywhere (the files in `scenes/cafe`).
 pub mod demo {

@@ -4,11 +4,13 @@
 //! panel polls them each frame.
 
 use super::BtApp;
-use crate::model::{spawn_with_wake, ApiKey, Call, CallEvent, Endpoint, Provider, Recording};
+use crate::model::{
+    spawn_with_wake, ApiKey, Call, CallEvent, Endpoint, Provider, Recording, RecordingProvider,
+};
 use crate::planner::{Conversation, ConversationData, PromptSet, Settings, TurnOutcome};
 use crate::sim::{Evidence, Judgement};
 use serde::{Deserialize, Serialize};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 /// One line of the chat as shown (and kept in the session; images are not kept).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -129,6 +131,10 @@ pub struct ChatState {
     /// Why the last visual check could not be evaluated; the run waits until the user retries.
     pub visual_error: Option<String>,
     replay: Option<(String, Arc<Provider>)>,
+    /// While recording: every successful exchange (requests without credentials), to save for replay.
+    record: Option<Arc<Mutex<Recording>>>,
+    #[cfg(not(target_arch = "wasm32"))]
+    save_dialog: Option<std::sync::mpsc::Receiver<Option<std::path::PathBuf>>>,
 }
 
 impl ChatState {
@@ -151,6 +157,9 @@ impl ChatState {
             visual: None,
             visual_error: None,
             replay: None,
+            record: None,
+            #[cfg(not(target_arch = "wasm32"))]
+            save_dialog: None,
         }
     }
 
@@ -167,8 +176,36 @@ impl ChatState {
         }
     }
 
-    /// The provider the settings describe.
+    /// The provider the settings describe (wrapped in a recorder while recording).
     pub fn provider(&mut self) -> Result<Arc<Provider>, String> {
+        let inner = self.bare_provider()?;
+        Ok(match &self.record {
+            Some(log) => Arc::new(Provider::Recording(RecordingProvider::new(
+                inner,
+                log.clone(),
+            ))),
+            None => inner,
+        })
+    }
+
+    /// Starts recording the exchanges (or stops and forgets them).
+    pub fn set_recording(&mut self, on: bool) {
+        self.record = on.then(|| {
+            Arc::new(Mutex::new(Recording::new(format!(
+                "recorded by the BT Builder app from {} at {}; requests without credentials",
+                self.settings.model, self.settings.base_url
+            ))))
+        });
+    }
+
+    /// The exchanges recorded so far.
+    pub fn recording(&self) -> Option<Recording> {
+        self.record
+            .as_ref()
+            .and_then(|l| l.lock().ok().map(|r| r.clone()))
+    }
+
+    fn bare_provider(&mut self) -> Result<Arc<Provider>, String> {
         match &self.settings.provider {
             ProviderKind::OpenAi => {
                 let key =
@@ -258,6 +295,11 @@ impl BtApp {
         &self.chat.entries
     }
 
+    /// The chat's state (the settings window's fields; tests).
+    pub fn chat_mut(&mut self) -> &mut ChatState {
+        &mut self.chat
+    }
+
     /// Sends the typed message: the first one with the pre-prompt, later ones as feedback on the tree.
     pub fn send_chat(&mut self, ctx: &egui::Context) {
         let text = self.chat.input.trim().to_string();
@@ -307,6 +349,38 @@ impl BtApp {
     pub fn poll_chat(&mut self, ctx: &egui::Context) {
         self.poll_plan_call(ctx);
         self.poll_visual(ctx);
+        #[cfg(not(target_arch = "wasm32"))]
+        self.poll_save_dialog();
+    }
+
+    #[cfg(not(target_arch = "wasm32"))]
+    fn poll_save_dialog(&mut self) {
+        let Some(rx) = &self.chat.save_dialog else {
+            return;
+        };
+        match rx.try_recv() {
+            Ok(picked) => {
+                self.chat.save_dialog = None;
+                if let (Some(path), Some(rec)) = (picked, self.chat.recording()) {
+                    let line = match rec.save(&path) {
+                        Ok(()) => Entry::Info(format!(
+                            "Saved {} exchange(s) to {}; replay them with Settings → Replay a recording.",
+                            rec.exchanges.len(),
+                            path.display()
+                        )),
+                        Err(e) => Entry::Error(format!("{}: {e}", path.display())),
+                    };
+                    self.chat.entries.push(line);
+                }
+            }
+            Err(std::sync::mpsc::TryRecvError::Empty) => {}
+            Err(std::sync::mpsc::TryRecvError::Disconnected) => {
+                self.chat.save_dialog = None;
+                self.chat
+                    .entries
+                    .push(Entry::Error("the file dialog could not be shown".into()));
+            }
+        }
     }
 
     fn poll_plan_call(&mut self, ctx: &egui::Context) {
@@ -735,6 +809,37 @@ impl BtApp {
                     });
                 });
                 ui.checkbox(&mut s.stream, "Stream replies as they are written");
+                ui.separator();
+                let mut on = self.chat.record.is_some();
+                if ui
+                    .checkbox(&mut on, "Record requests and replies (never the key) for replay")
+                    .changed()
+                {
+                    self.chat.set_recording(on);
+                }
+                if let Some(rec) = self.chat.recording() {
+                    ui.horizontal(|ui| {
+                        ui.label(format!("{} exchange(s) recorded", rec.exchanges.len()));
+                        #[cfg(not(target_arch = "wasm32"))]
+                        if ui
+                            .add_enabled(
+                                self.chat.save_dialog.is_none() && !rec.exchanges.is_empty(),
+                                egui::Button::new("Save recording…"),
+                            )
+                            .clicked()
+                        {
+                            let (tx, rx) = std::sync::mpsc::channel();
+                            std::thread::spawn(move || {
+                                let picked = rfd::FileDialog::new()
+                                    .add_filter("Recording", &["json"])
+                                    .set_file_name("recording.json")
+                                    .save_file();
+                                let _ = tx.send(picked);
+                            });
+                            self.chat.save_dialog = Some(rx);
+                        }
+                    });
+                }
             });
         if !open {
             self.chat.show_settings = false;

@@ -11,7 +11,9 @@ pub mod scene_editor;
 mod session;
 mod viewport;
 
-pub use app::{demo, BtApp, ChatEntry, ChatSession, ModelSettings, ProviderKind, StartOptions};
+pub use app::{
+    demo, BtApp, ChatEntry, ChatSession, ChatState, ModelSettings, ProviderKind, StartOptions,
+};
 pub use document::{changed_between, Document};
 pub use run_state::{Frame, PerceptionKind, RunState};
 pub use session::Session;
