@@ -21,3 +21,4 @@ mod ui_app;
 mod ui_chat;
 mod ui_graph;
 mod verify;
+mod vlm_loop;

@@ -6,4 +6,5 @@
 // Each test module uses only part of the helpers.
 #![allow(dead_code)]
 
+pub mod images;
 pub mod openai_server;
