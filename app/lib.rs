@@ -18,6 +18,7 @@ pub mod tree;
 pub mod ui;
 pub mod verify;
 pub mod vision;
+pub mod voice;
 
 #[cfg(not(target_arch = "wasm32"))]
 pub mod cli;

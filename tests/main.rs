@@ -21,4 +21,5 @@ mod ui_app;
 mod ui_chat;
 mod ui_graph;
 mod verify;
+mod voice;
 mod vlm_loop;
