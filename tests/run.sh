@@ -24,6 +24,16 @@ if ! command -v xvfb-run >/dev/null 2>&1; then
   fi
 fi
 
+# ALSA headers: cpal (voice input and read-aloud) links alsa-sys, whose build needs them.
+if ! pkg-config --exists alsa 2>/dev/null; then
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+    apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends libasound2-dev
+  else
+    echo "tests/run.sh: building cpal needs the ALSA headers: sudo apt-get install -y libasound2-dev" >&2
+    exit 1
+  fi
+fi
+
 # Mistreevous (npm), the reference for MDSL parsing and execution semantics.
 if ! command -v node >/dev/null 2>&1 || ! command -v npm >/dev/null 2>&1; then
   if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
