@@ -123,6 +123,16 @@ fn wav_round_trip_is_16_bit_mono_at_the_clip_rate() {
         encode_wav(&AudioClip::new(vec![0.0], 0)),
         Err(VoiceError::Wav("the sample rate is 0".into()))
     );
+    // A WAV file can stand in for the microphone.
+    let mut input = ClipInput::from_wav(&wav).expect("a WAV input");
+    assert!(input.start().is_ok());
+    assert!((input.seconds() - 0.5).abs() < 1e-9);
+    match input.stop() {
+        Poll::Ready(Ok(c)) => assert_eq!(c.samples.len(), 24_000),
+        other => panic!("{other:?}"),
+    }
+    assert_eq!(input.stop(), Poll::Ready(Err(VoiceError::NotRecording)));
+    assert!(ClipInput::from_wav(b"nope").is_err());
     // An empty clip is a valid, empty WAV file.
     let empty = decode_wav(&encode_wav(&AudioClip::new(Vec::new(), 16_000)).unwrap()).unwrap();
     assert!(empty.samples.is_empty());
