@@ -210,6 +210,33 @@ fn decoding_downmixes_any_format_and_tolerates_streamed_headers() {
             "{junk:?}"
         );
     }
+    // Every header byte set to odd values (zero channels, huge lengths, unknown formats, 0 Hz): an
+    // error or a clip, never a panic.
+    let stereo = {
+        let mut cursor = std::io::Cursor::new(Vec::new());
+        let spec = hound::WavSpec {
+            channels: 2,
+            sample_rate: 8_000,
+            bits_per_sample: 16,
+            sample_format: hound::SampleFormat::Int,
+        };
+        let mut w = hound::WavWriter::new(&mut cursor, spec).unwrap();
+        for i in 0..64i16 {
+            w.write_sample(i * 100).unwrap();
+        }
+        w.finalize().unwrap();
+        cursor.into_inner()
+    };
+    for base in [&wav, &stereo] {
+        for at in 0..48.min(base.len()) {
+            for v in [0u8, 1, 2, 3, 7, 8, 0x10, 0x18, 0x20, 0x7f, 0x80, 0xfe, 0xff] {
+                let mut bad = base.clone();
+                bad[at] = v;
+                let _ = decode_wav(&bad);
+                let _ = decode_wav(&bad[..bad.len() / 2]);
+            }
+        }
+    }
     let msg = decode_wav(b"ID3 an mp3 file").unwrap_err().to_string();
     assert!(msg.starts_with("the audio is not usable WAV: "), "{msg}");
 }

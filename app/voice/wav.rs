@@ -16,6 +16,13 @@ pub fn encode_wav(clip: &AudioClip) -> Result<Vec<u8>, VoiceError> {
     if clip.sample_rate == 0 {
         return Err(VoiceError::Wav("the sample rate is 0".into()));
     }
+    // A WAV file's data length is a 32-bit byte count (and far longer than any recording kept here).
+    if clip.samples.len() > (u32::MAX as usize - 64) / 2 {
+        return Err(VoiceError::Wav(format!(
+            "{} samples are too many for one WAV file",
+            clip.samples.len()
+        )));
+    }
     let spec = hound::WavSpec {
         channels: 1,
         sample_rate: clip.sample_rate,
