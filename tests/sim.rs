@@ -179,3 +179,64 @@ fn a_deferred_evaluator_freezes_the_run_so_waiting_never_changes_the_trace() {
         "answers are in the trace"
     );
 }
+
+#[test]
+fn runaway_trees_stop_at_the_limit_that_bounds_them_with_a_reason() {
+    use bt_builder::sim::{run_trial_with, Deferred, Experiment, Judgement, Limit, Limits};
+    let (setup, _) = cafe();
+    let forever = mdsl::parse(
+        "root { retry { action [GoalCheck, \"there are no cups on the table\", \"table_area\"] } }",
+    )
+    .unwrap();
+    // A model that never says yes: the model-call limit stops it.
+    let mut calls = 0;
+    let mut never_yes = |run: &mut SimRun| {
+        calls += 1;
+        Ok(run.answer(Judgement::No("cups are still there".into()), None))
+    };
+    // (Generous but finite tick and time limits, so a broken model-call limit fails instead of hanging.)
+    let limits = Limits {
+        max_ticks: 50_000,
+        max_sim_time: 1e9,
+        max_model_calls: 4,
+    };
+    let r = run_trial_with(
+        &setup,
+        &forever,
+        true,
+        &Experiment::default_criteria(),
+        Box::new(Deferred::new("never")),
+        (1, 1),
+        &limits,
+        false,
+        &mut never_yes,
+    )
+    .unwrap();
+    assert_eq!(calls, 4, "exactly the allowed calls were made");
+    assert!(
+        r.note
+            .as_deref()
+            .is_some_and(|n| n.contains("model-call limit (4 calls)")),
+        "{:?}",
+        r.note
+    );
+    // Simulated time bounds a tree that waits forever.
+    let waits = mdsl::parse("root { repeat { wait [1000] } }").unwrap();
+    let mut run = SimRun::with_truth(&setup, &waits, 1).unwrap();
+    let out = run.run_within(&Limits {
+        max_ticks: 1_000_000,
+        max_sim_time: 5.0,
+        max_model_calls: 1,
+    });
+    assert_eq!(out.limit, Some(Limit::SimTime(5.0)));
+    assert!(out.time >= 5.0 && out.time < 5.2, "{}", out.time);
+    assert!(out
+        .limit
+        .unwrap()
+        .to_string()
+        .contains("simulated-time limit"));
+    // And ticks.
+    let mut run = SimRun::with_truth(&setup, &waits, 1).unwrap();
+    let out = run.run_within(&Limits::ticks(30));
+    assert_eq!((out.limit, out.ticks), (Some(Limit::Ticks(30)), 30));
+}

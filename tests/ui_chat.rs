@@ -179,3 +179,30 @@ fn with_vlm_perception_a_visual_check_shows_its_image_and_answer_and_decides_the
     assert_eq!(run.run.visual_records().len(), 1);
     assert_eq!(server.requests().len(), 1);
 }
+
+#[test]
+fn push_to_talk_without_a_microphone_says_why() {
+    let server = TestServer::start(|_, _| Reply::completion("unused"));
+    let mut h = app(&server);
+    h.get_by_label("🎤").click();
+    for _ in 0..20 {
+        h.step();
+    }
+    let said = h
+        .state()
+        .chat_entries()
+        .iter()
+        .find_map(|x| match x {
+            ChatEntry::Error(e) => Some(e.clone()),
+            _ => None,
+        })
+        .expect("the button explains itself");
+    assert!(
+        said.starts_with("Push to talk is unavailable") || said.contains("microphone"),
+        "{said}"
+    );
+    assert!(
+        server.requests().is_empty(),
+        "nothing is sent without audio"
+    );
+}

@@ -119,6 +119,12 @@ pub enum Command {
         /// Tick limit per trial (a tick is 0.1 s of simulated time).
         #[arg(long, default_value_t = 20_000)]
         max_ticks: u64,
+        /// Simulated-time limit per trial, seconds.
+        #[arg(long, default_value_t = 3_600.0)]
+        max_sim_time: f64,
+        /// Limit on model calls per trial (visual checks answered with --perception vlm).
+        #[arg(long, default_value_t = 200)]
+        max_model_calls: u64,
         /// A robot folder (skills.json + URDF) instead of the built-in cafe_bot.
         #[arg(long)]
         robot: Option<PathBuf>,
@@ -264,6 +270,8 @@ pub fn main() -> i32 {
             trace,
             json,
             max_ticks,
+            max_sim_time,
+            max_model_calls,
             robot,
             jobs,
         }) => run::run(&run::RunArgs {
@@ -279,6 +287,8 @@ pub fn main() -> i32 {
             trace,
             json,
             max_ticks,
+            max_sim_time,
+            max_model_calls,
             robot,
             jobs,
         }),

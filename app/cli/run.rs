@@ -39,6 +39,10 @@ pub struct RunArgs {
     pub json: bool,
     /// Tick limit per trial.
     pub max_ticks: u64,
+    /// Simulated-time limit per trial, seconds.
+    pub max_sim_time: f64,
+    /// Model-call limit per trial (visual checks answered by the VLM).
+    pub max_model_calls: u64,
     /// A robot folder to use instead of the built-in cafe_bot.
     pub robot: Option<PathBuf>,
     /// Worker threads (0 = all cores).
@@ -204,7 +208,11 @@ pub fn run(a: &RunArgs) -> i32 {
                         &experiment,
                         perception,
                         (k + 1, seed),
-                        a.max_ticks,
+                        &crate::sim::Limits {
+                            max_ticks: a.max_ticks,
+                            max_sim_time: a.max_sim_time,
+                            max_model_calls: a.max_model_calls,
+                        },
                         keep_trace,
                         &mut answer,
                     );

@@ -4,7 +4,7 @@
 //! The cafe's criteria are the paper's table: generating a valid BT, removing all cups, correct branching,
 //! all cups in the trash bin.
 
-use super::run::{Setup, SimRun};
+use super::run::{Limits, Setup, SimRun};
 use super::world::AssetKind;
 use super::Perception;
 use crate::exec::State;
@@ -199,7 +199,7 @@ pub fn run_trial(
         experiment,
         perception,
         (trial, seed),
-        max_ticks,
+        &Limits::ticks(max_ticks),
         keep_trace,
         &mut no_answers,
     )
@@ -215,15 +215,15 @@ pub fn run_trial_with(
     experiment: &Experiment,
     perception: Box<dyn Perception>,
     (trial, seed): (usize, u64),
-    max_ticks: u64,
+    limits: &Limits,
     keep_trace: bool,
     answer: &mut dyn FnMut(&mut SimRun) -> Result<bool, String>,
 ) -> Result<TrialResult, String> {
     let mut run = SimRun::new(setup, tree, perception, seed)?;
     let mut stopped = None;
     let out = loop {
-        let out = run.run_to_end(max_ticks);
-        if run.waiting().is_none() {
+        let out = run.run_within(limits);
+        if out.limit.is_some() || run.waiting().is_none() {
             break out;
         }
         match answer(&mut run) {
@@ -240,8 +240,8 @@ pub fn run_trial_with(
     };
     let note = if stopped.is_some() {
         stopped
-    } else if out.timed_out {
-        Some(format!("stopped by the tick limit ({max_ticks} ticks)"))
+    } else if let Some(limit) = out.limit {
+        Some(limit.to_string())
     } else {
         run.errors().first().cloned()
     };

@@ -19,8 +19,8 @@ pub use perception::{
     Deferred, GroundTruth, Judgement, Misjudging, PendingQuestion, Perception, Question, Scripted,
 };
 pub use run::{
-    Deed, Evidence, Outcome, Setup, SimEvent, SimRun, VisualRecord, CAFE_BOT_SKILLS, CAFE_BOT_URDF,
-    PHYSICS_PER_TICK, TICK_DT,
+    Deed, Evidence, Limit, Limits, Outcome, Setup, SimEvent, SimRun, VisualRecord, CAFE_BOT_SKILLS,
+    CAFE_BOT_URDF, PHYSICS_PER_TICK, TICK_DT,
 };
 pub use skills::{NamedPose, SkillError, SkillMap, Step, StepKind, StepSpec};
 pub use steps::{ActionRun, Progress, StepEvent, FIND_RANGE, GRASP_TOLERANCE};

@@ -334,6 +334,63 @@ pub struct SimRun {
     errors: Vec<String>,
 }
 
+/// Bounds on one run, so a runaway tree (retry forever, a model that never says yes) stops with a reason.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Limits {
+    /// Most ticks of the tree.
+    pub max_ticks: u64,
+    /// Most simulated seconds.
+    pub max_sim_time: f64,
+    /// Most answers from an outside evaluator (model calls for visual checks).
+    pub max_model_calls: u64,
+}
+
+impl Limits {
+    /// Only a tick limit.
+    pub fn ticks(max_ticks: u64) -> Limits {
+        Limits {
+            max_ticks,
+            max_sim_time: f64::INFINITY,
+            max_model_calls: u64::MAX,
+        }
+    }
+}
+
+impl Default for Limits {
+    /// 20,000 ticks (2,000 simulated seconds), one hour of simulated time, 200 model calls.
+    fn default() -> Self {
+        Limits {
+            max_ticks: 20_000,
+            max_sim_time: 3_600.0,
+            max_model_calls: 200,
+        }
+    }
+}
+
+/// Which limit stopped a run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Limit {
+    /// [`Limits::max_ticks`].
+    Ticks(u64),
+    /// [`Limits::max_sim_time`].
+    SimTime(f64),
+    /// [`Limits::max_model_calls`].
+    ModelCalls(u64),
+}
+
+impl std::fmt::Display for Limit {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Limit::Ticks(n) => write!(f, "stopped by the tick limit ({n} ticks)"),
+            Limit::SimTime(t) => write!(f, "stopped by the simulated-time limit ({t} s)"),
+            Limit::ModelCalls(n) => write!(
+                f,
+                "stopped by the model-call limit ({n} calls): a visual check kept being asked"
+            ),
+        }
+    }
+}
+
 /// How a run ended.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Outcome {
@@ -343,8 +400,10 @@ pub struct Outcome {
     pub ticks: u64,
     /// Simulated seconds.
     pub time: f64,
-    /// Whether the tick limit stopped it.
+    /// Whether a limit stopped it.
     pub timed_out: bool,
+    /// Which limit, if one did.
+    pub limit: Option<Limit>,
 }
 
 impl SimRun {
@@ -452,16 +511,37 @@ impl SimRun {
     /// Ticks until the root resolves, `max_ticks` ticks of the run have passed, a step fails with an
     /// error, or a visual check waits for an outside answer (then answer it and call again).
     pub fn run_to_end(&mut self, max_ticks: u64) -> Outcome {
+        self.run_within(&Limits::ticks(max_ticks))
+    }
+
+    /// [`SimRun::run_to_end`] with every limit of `limits` (ticks, simulated time, outside answers).
+    pub fn run_within(&mut self, limits: &Limits) -> Outcome {
         loop {
             let root = self.executor.root_state();
-            let resolved = root.is_resolved() && !self.mid_tick();
-            let limit = self.executor.tick() >= max_ticks && !self.mid_tick();
-            if resolved || limit || self.waiting().is_some() || !self.errors.is_empty() {
+            let between = !self.mid_tick();
+            let resolved = root.is_resolved() && between;
+            // A question waiting beyond the model-call budget stops the run mid-tick; the other limits
+            // are checked between ticks.
+            let limit = if self.waiting().is_some()
+                && self.leaves.visual.len() as u64 >= limits.max_model_calls
+            {
+                Some(Limit::ModelCalls(limits.max_model_calls))
+            } else if !between || root.is_resolved() {
+                None
+            } else if self.executor.tick() >= limits.max_ticks {
+                Some(Limit::Ticks(limits.max_ticks))
+            } else if self.leaves.world.time >= limits.max_sim_time {
+                Some(Limit::SimTime(limits.max_sim_time))
+            } else {
+                None
+            };
+            if resolved || limit.is_some() || self.waiting().is_some() || !self.errors.is_empty() {
                 return Outcome {
                     root,
                     ticks: self.executor.tick(),
                     time: self.leaves.world.time,
-                    timed_out: limit && !root.is_resolved(),
+                    timed_out: limit.is_some(),
+                    limit,
                 };
             }
             self.tick();

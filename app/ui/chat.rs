@@ -69,6 +69,8 @@ pub struct ModelSettings {
     pub planner: Settings,
     /// Stream replies token by token.
     pub stream: bool,
+    /// Read the prose of the model's replies aloud (off by default).
+    pub read_aloud: bool,
 }
 
 impl Default for ModelSettings {
@@ -80,6 +82,7 @@ impl Default for ModelSettings {
             model: e.model,
             planner: Settings::default(),
             stream: true,
+            read_aloud: false,
         }
     }
 }
@@ -133,6 +136,8 @@ pub struct ChatState {
     replay: Option<(String, Arc<Provider>)>,
     /// While recording: every successful exchange (requests without credentials), to save for replay.
     record: Option<Arc<Mutex<Recording>>>,
+    ptt: Option<crate::voice::PushToTalk>,
+    speaker: Option<crate::voice::Speaker>,
     #[cfg(not(target_arch = "wasm32"))]
     save_dialog: Option<std::sync::mpsc::Receiver<Option<std::path::PathBuf>>>,
 }
@@ -158,6 +163,8 @@ impl ChatState {
             visual_error: None,
             replay: None,
             record: None,
+            ptt: None,
+            speaker: None,
             #[cfg(not(target_arch = "wasm32"))]
             save_dialog: None,
         }
@@ -236,11 +243,21 @@ fn load_recording(file: &str) -> Result<Recording, String> {
     Recording::load(file).map_err(|e| format!("{file}: {e}"))
 }
 
+/// In the browser: a built-in recording (e.g. `scenes/cafe/replays/clear_cups.json`) or one opened in the
+/// page (File → Open files…, or dropped).
 #[cfg(target_arch = "wasm32")]
 fn load_recording(file: &str) -> Result<Recording, String> {
-    Err(format!(
-        "{file}: reading recordings from disk needs the native app"
-    ))
+    let text = super::web_browser::recording_text(file).ok_or_else(|| {
+        format!(
+            "{file}: not a built-in recording and not opened in this page (File → Open files…); built in: {}",
+            super::web::BUILTIN_RECORDINGS
+                .iter()
+                .map(|(p, _)| *p)
+                .collect::<Vec<_>>()
+                .join(", ")
+        )
+    })?;
+    Recording::from_json_str(&text).map_err(|e| format!("{file}: {e}"))
 }
 
 fn prompts_for(app: &BtApp) -> Result<PromptSet, String> {
@@ -349,8 +366,90 @@ impl BtApp {
     pub fn poll_chat(&mut self, ctx: &egui::Context) {
         self.poll_plan_call(ctx);
         self.poll_visual(ctx);
+        self.poll_voice(ctx);
         #[cfg(not(target_arch = "wasm32"))]
         self.poll_save_dialog();
+    }
+
+    fn poll_voice(&mut self, ctx: &egui::Context) {
+        if let Some(ptt) = &mut self.chat.ptt {
+            if let Some(text) = ptt.poll() {
+                if !self.chat.input.trim().is_empty() {
+                    self.chat.input.push(' ');
+                }
+                self.chat.input.push_str(text.trim());
+            }
+            if ptt.is_busy() {
+                ctx.request_repaint_after(std::time::Duration::from_millis(100));
+            }
+        }
+        if let Some(sp) = &mut self.chat.speaker {
+            sp.poll();
+        }
+    }
+
+    /// Reads the prose of a reply aloud (the text before its first code block).
+    fn read_aloud(&mut self, ctx: &egui::Context, reply: &str) {
+        let prose = reply.split("```").next().unwrap_or("").trim();
+        if prose.is_empty() {
+            return;
+        }
+        let provider = self.chat.bare_provider().ok();
+        let sp = self
+            .chat
+            .speaker
+            .get_or_insert_with(|| crate::voice::Speaker::with_default_output(None));
+        sp.set_provider(provider);
+        sp.set_wake(Some(wake(ctx)));
+        sp.set_enabled(true);
+        if let Some(why) = sp.unavailable() {
+            self.chat
+                .entries
+                .push(Entry::Error(format!("Cannot read the reply aloud: {why}")));
+            return;
+        }
+        sp.speak(prose);
+    }
+
+    /// The push-to-talk button: click to start recording, click again to stop; the transcript lands in
+    /// the input box.
+    fn mic_button(&mut self, ui: &mut egui::Ui) {
+        let recording = self.chat.ptt.as_ref().is_some_and(|p| p.is_recording());
+        let label = if recording { "⏹ Stop" } else { "🎤" };
+        let tip = self
+            .chat
+            .ptt
+            .as_ref()
+            .map(|p| p.status_text())
+            .filter(|t| !t.is_empty())
+            .unwrap_or_else(|| {
+                "Push to talk: record an instruction, the model writes it down".into()
+            });
+        if ui.button(label).on_hover_text(tip).clicked() {
+            let provider = self.chat.bare_provider().ok();
+            let ctx = ui.ctx().clone();
+            let ptt = self
+                .chat
+                .ptt
+                .get_or_insert_with(|| crate::voice::PushToTalk::with_default_input(None));
+            ptt.set_provider(provider);
+            ptt.set_wake(Some(wake(&ctx)));
+            if !ptt.is_recording() {
+                if let Some(why) = ptt.unavailable() {
+                    self.chat
+                        .entries
+                        .push(Entry::Error(format!("Push to talk is unavailable: {why}")));
+                    return;
+                }
+            }
+            ptt.toggle();
+        }
+        if let Some(p) = &self.chat.ptt {
+            let t = p.status_text();
+            if !t.is_empty() && p.is_busy() {
+                ui.label(egui::RichText::new(t).small().weak());
+            }
+        }
     }
 
     #[cfg(not(target_arch = "wasm32"))]
@@ -413,6 +512,9 @@ impl BtApp {
             }
         };
         self.chat.entries.push(Entry::Model(reply.text.clone()));
+        if self.chat.settings.read_aloud {
+            self.read_aloud(ctx, &reply.text);
+        }
         let Some(conv) = &mut self.chat.conversation else {
             return;
         };
@@ -610,6 +712,7 @@ impl BtApp {
             if busy && ui.button("Cancel").clicked() {
                 self.cancel_chat();
             }
+            self.mic_button(ui);
             if ui
                 .add_enabled(!busy, egui::Button::new("New conversation"))
                 .on_hover_text("Forget the conversation (the tree stays)")
@@ -809,6 +912,7 @@ impl BtApp {
                     });
                 });
                 ui.checkbox(&mut s.stream, "Stream replies as they are written");
+                ui.checkbox(&mut s.read_aloud, "Read replies aloud (the server's /audio/speech)");
                 ui.separator();
                 let mut on = self.chat.record.is_some();
                 if ui
@@ -913,20 +1017,21 @@ fn visual_blocking(
     Ok((judgement_of(&reply.text), evidence(&req, png, &reply)))
 }
 
+/// In the browser: renders the head camera through the app's wgpu device, reads it back without blocking
+/// and asks the model, all on the browser's event loop.
 #[cfg(target_arch = "wasm32")]
 fn start_visual(
     pending: crate::sim::PendingQuestion,
-    _provider: Arc<Provider>,
-    _prompts: PromptSet,
-    _wake: crate::model::Wake,
+    provider: Arc<Provider>,
+    prompts: PromptSet,
+    wake: crate::model::Wake,
 ) -> VisualJob {
     let (tx, rx) = std::sync::mpsc::channel();
-    let _ = tx.send(Err(
-        "VLM visual checks are not available in the browser build yet (rendering the camera image there is not built); use ground truth"
-            .to_string(),
-    ));
-    VisualJob {
-        question: pending.question.text,
-        rx,
-    }
+    let question = pending.question.text.clone();
+    wasm_bindgen_futures::spawn_local(async move {
+        let result = super::web_browser::visual_check(pending, provider, prompts).await;
+        let _ = tx.send(result);
+        wake();
+    });
+    VisualJob { question, rx }
 }
