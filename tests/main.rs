@@ -9,6 +9,7 @@ mod exec;
 mod json_format;
 mod mdsl;
 mod model;
+mod model_faults;
 mod planner;
 mod render;
 mod robot;
