@@ -4,6 +4,7 @@ mod actions;
 mod btcpp;
 mod cli;
 mod conformance;
+mod crash;
 mod edit;
 mod exec;
 mod json_format;
