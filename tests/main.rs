@@ -17,6 +17,7 @@ mod robot;
 mod scenarios;
 mod scene;
 mod scene_edit;
+mod secrets;
 mod sim;
 mod support;
 mod ui_app;
