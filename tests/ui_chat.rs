@@ -206,3 +206,51 @@ fn push_to_talk_without_a_microphone_says_why() {
         "nothing is sent without audio"
     );
 }
+
+#[test]
+fn a_model_that_never_says_yes_is_stopped_by_the_model_call_limit() {
+    let server = TestServer::start(|_, _| {
+        Reply::completion(r#"{"answer": "no", "reason": "cups are still on the table"}"#)
+    });
+    let tree = std::env::temp_dir().join(format!("bt-runaway-{}.mdsl", std::process::id()));
+    std::fs::write(
+        &tree,
+        "root {\n    retry {\n        action [GoalCheck, \"there are no cups on the table\", \"table_area\"]\n    }\n}\n",
+    )
+    .unwrap();
+    let mut h = Harness::builder()
+        .with_size([1600.0, 960.0])
+        .build_eframe(|cc| {
+            BtApp::new(
+                cc,
+                StartOptions {
+                    no_session: true,
+                    tree: Some(tree.clone()),
+                    ..Default::default()
+                },
+            )
+        });
+    let s = h.state_mut().model_settings_mut();
+    s.provider = ProviderKind::OpenAi;
+    s.base_url = server.url();
+    s.max_model_calls = 2;
+    h.run_steps(2);
+    h.get_by_value("ground truth").click();
+    h.run_steps(2);
+    h.get_by_label("VLM (model in chat settings)").click();
+    h.run_steps(2);
+    h.get_by_label("▶ Play").click();
+    let mut why = None;
+    for _ in 0..3000 {
+        h.step();
+        if let Some(w) = h.state().run_state().and_then(|r| r.paused_because.clone()) {
+            why = Some(w);
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    let why = why.expect("the run stopped by itself");
+    assert!(why.contains("model-call limit (2 calls)"), "{why}");
+    assert_eq!(server.requests().len(), 2, "no call beyond the limit");
+    let _ = std::fs::remove_file(&tree);
+}

@@ -71,6 +71,8 @@ pub struct ModelSettings {
     pub stream: bool,
     /// Read the prose of the model's replies aloud (off by default).
     pub read_aloud: bool,
+    /// Most visual checks the model answers in one run (a model that never says yes stops here).
+    pub max_model_calls: u64,
 }
 
 impl Default for ModelSettings {
@@ -83,6 +85,7 @@ impl Default for ModelSettings {
             planner: Settings::default(),
             stream: true,
             read_aloud: false,
+            max_model_calls: crate::sim::Limits::default().max_model_calls,
         }
     }
 }
@@ -585,6 +588,17 @@ impl BtApp {
         if self.chat.visual_error.is_some() {
             return;
         }
+        if let Some(r) = &mut self.run {
+            r.limits.max_model_calls = self.chat.settings.max_model_calls;
+            if let Some(l) = r.limit_reached() {
+                if r.run.waiting().is_some() {
+                    self.chat.visual_error = Some(format!("The run {l}."));
+                    r.playing = false;
+                    r.paused_because = Some(l.to_string());
+                }
+                return;
+            }
+        }
         let Some(pending) = self.run.as_ref().and_then(|r| r.run.waiting().cloned()) else {
             return;
         };
@@ -913,6 +927,10 @@ impl BtApp {
                 });
                 ui.checkbox(&mut s.stream, "Stream replies as they are written");
                 ui.checkbox(&mut s.read_aloud, "Read replies aloud (the server's /audio/speech)");
+                ui.horizontal(|ui| {
+                    ui.label("Visual checks per run at most");
+                    ui.add(egui::DragValue::new(&mut s.max_model_calls).range(1..=10_000));
+                });
                 ui.separator();
                 let mut on = self.chat.record.is_some();
                 if ui

@@ -2,7 +2,9 @@
 //! breakpoints. No egui here; the views read it.
 
 use crate::exec::State;
-use crate::sim::{Deferred, GroundTruth, Misjudging, Perception, Setup, SimRun, Snapshot};
+use crate::sim::{
+    Deferred, GroundTruth, Limit, Limits, Misjudging, Perception, Setup, SimRun, Snapshot,
+};
 use crate::tree::{NodeId, Tree};
 use std::collections::HashSet;
 
@@ -50,6 +52,8 @@ pub struct RunState {
     pub perception: PerceptionKind,
     /// Why it paused by itself (a breakpoint, the end), for the status line.
     pub paused_because: Option<String>,
+    /// Bounds on the run (ticks, simulated time, model calls), so a runaway tree stops with a reason.
+    pub limits: Limits,
     carry: f64,
 }
 
@@ -79,6 +83,7 @@ impl RunState {
             seed,
             perception,
             paused_because: None,
+            limits: Limits::default(),
             carry: 0.0,
         };
         s.record();
@@ -129,9 +134,30 @@ impl RunState {
         self.run.executor().root_state()
     }
 
-    /// Whether the run has ended.
+    /// Whether the run has ended (resolved, failed with an error, or stopped by a limit).
     pub fn finished(&self) -> bool {
-        self.root().is_resolved() || !self.run.errors().is_empty()
+        self.root().is_resolved() || !self.run.errors().is_empty() || self.limit_reached().is_some()
+    }
+
+    /// The limit the run has reached, if any: ticks and simulated time between ticks, model calls when a
+    /// visual check waits beyond the budget.
+    pub fn limit_reached(&self) -> Option<Limit> {
+        let l = &self.limits;
+        if self.run.waiting().is_some()
+            && self.run.visual_records().len() as u64 >= l.max_model_calls
+        {
+            return Some(Limit::ModelCalls(l.max_model_calls));
+        }
+        if self.run.mid_tick() {
+            return None;
+        }
+        if self.run.executor().tick() >= l.max_ticks {
+            return Some(Limit::Ticks(l.max_ticks));
+        }
+        if self.run.world().time >= l.max_sim_time {
+            return Some(Limit::SimTime(l.max_sim_time));
+        }
+        None
     }
 
     /// One tick. Returns the nodes that just started running.
@@ -202,7 +228,10 @@ impl RunState {
             }
             if self.finished() {
                 self.playing = false;
-                self.paused_because = Some(format!("the tree {}", self.root().as_str()));
+                self.paused_because = Some(match self.limit_reached() {
+                    Some(l) => l.to_string(),
+                    None => format!("the tree {}", self.root().as_str()),
+                });
                 self.carry = 0.0;
                 return;
             }
