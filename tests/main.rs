@@ -23,6 +23,7 @@ mod support;
 mod ui_app;
 mod ui_chat;
 mod ui_graph;
+mod ui_web;
 mod verify;
 mod voice;
 mod vlm_loop;

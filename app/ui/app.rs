@@ -19,6 +19,11 @@ use std::sync::Arc;
 #[path = "chat.rs"]
 mod chat;
 pub use chat::{ChatSession, ChatState, Entry as ChatEntry, ModelSettings, ProviderKind};
+#[path = "web.rs"]
+mod web;
+#[cfg(target_arch = "wasm32")]
+#[path = "web_browser.rs"]
+mod web_browser;
 
 /// The built-in cafe demo, embedded so the app opens on it anywhere (the files in `scenes/cafe`).
 pub mod demo {
@@ -97,6 +102,8 @@ pub struct BtApp {
     pending_discard: Option<Pending>,
     #[cfg(not(target_arch = "wasm32"))]
     pending_dialog: Option<(DialogKind, std::sync::mpsc::Receiver<Option<PathBuf>>)>,
+    #[cfg(target_arch = "wasm32")]
+    web: web_browser::WebState,
 }
 
 fn demo_scene() -> Scene {
@@ -202,6 +209,8 @@ impl BtApp {
             pending_discard: None,
             #[cfg(not(target_arch = "wasm32"))]
             pending_dialog: None,
+            #[cfg(target_arch = "wasm32")]
+            web: Default::default(),
         };
         app.rebuild_world();
         app
@@ -337,6 +346,8 @@ impl BtApp {
                         }
                     });
                 }
+                #[cfg(target_arch = "wasm32")]
+                self.web_file_menu(ui);
                 if ui.button("Open the cafe demo").clicked() {
                     ui.close();
                     self.guarded(Pending::Demo);
@@ -615,9 +626,7 @@ impl BtApp {
                 }
             }
             #[cfg(target_arch = "wasm32")]
-            Pending::Open(p) => {
-                self.status = format!("Opening {} needs the native app", p.display())
-            }
+            Pending::Open(p) => self.open_web_dir(&p),
         }
     }
 
@@ -1029,8 +1038,7 @@ impl BtApp {
     }
 
     fn autosave(&mut self, now: f64) {
-        if cfg!(target_arch = "wasm32")
-            || self.start.no_session
+        if self.start.no_session
             || now - self.last_autosave < 2.0
             || (self.autosaved_text == self.doc.text && self.autosaved_chat == self.chat.session())
         {
@@ -1064,7 +1072,7 @@ impl BtApp {
             self.request_open(f.path().to_path_buf());
         }
         #[cfg(target_arch = "wasm32")]
-        let _ = dropped;
+        self.open_dropped(dropped, ctx);
     }
 
     fn screenshot(&mut self, ctx: &egui::Context) {
@@ -1115,11 +1123,9 @@ fn load_scene(dir: &std::path::Path) -> Result<Scene, String> {
         Scene::load_dir(dir).map_err(|e| e.to_string())
     }
     #[cfg(target_arch = "wasm32")]
-    {
-        Err(format!(
-            "{}: opening folders needs the native app",
-            dir.display()
-        ))
+    match web::builtin_scene_at(dir) {
+        Some(b) => b.scene(),
+        None => Err(format!("{}: not a built-in scene", dir.display())),
     }
 }
 
@@ -1145,6 +1151,8 @@ impl eframe::App for BtApp {
         self.handle_dropped_files(&ctx);
         #[cfg(not(target_arch = "wasm32"))]
         self.poll_dialog();
+        #[cfg(target_arch = "wasm32")]
+        self.web_frame();
         self.discard_prompt(&ctx);
         self.poll_chat(&ctx);
         if let Some(r) = &mut self.run {

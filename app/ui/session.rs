@@ -41,6 +41,7 @@ fn default_speed() -> f32 {
 
 /// Where the session lives: `$BT_BUILDER_SESSION`, else `$XDG_DATA_HOME/bt-builder/session.json`, else
 /// `~/.local/share/bt-builder/session.json`.
+#[cfg(not(target_arch = "wasm32"))]
 pub fn path() -> Option<PathBuf> {
     if let Some(p) = std::env::var_os("BT_BUILDER_SESSION") {
         return Some(PathBuf::from(p));
@@ -52,6 +53,7 @@ pub fn path() -> Option<PathBuf> {
 }
 
 /// Reads the session; a missing or unreadable file gives none (and says why on stderr when unreadable).
+#[cfg(not(target_arch = "wasm32"))]
 pub fn load() -> Option<Session> {
     let p = path()?;
     let text = std::fs::read_to_string(&p).ok()?;
@@ -75,8 +77,31 @@ pub fn save(s: &Session) -> Result<(), String> {
     crate::scene::write_atomic(&p, text.as_bytes()).map_err(|e| format!("{}: {e}", p.display()))
 }
 
-/// On the web there is no session file; the browser build keeps its session elsewhere.
+/// Where the browser build keeps the session: this key of the page's `localStorage` (the API key is never
+/// part of a session; the browser build keeps it in `sessionStorage` only).
 #[cfg(target_arch = "wasm32")]
-pub fn save(_s: &Session) -> Result<(), String> {
-    Err("no session file in the browser".into())
+pub const WEB_STORAGE_KEY: &str = "bt-builder.session";
+
+#[cfg(target_arch = "wasm32")]
+fn local_storage() -> Option<web_sys::Storage> {
+    web_sys::window()?.local_storage().ok()?
+}
+
+/// On the web: reads the session from `localStorage`; none when absent or unreadable.
+#[cfg(target_arch = "wasm32")]
+pub fn load() -> Option<Session> {
+    let text = local_storage()?.get_item(WEB_STORAGE_KEY).ok()??;
+    serde_json::from_str(&text).ok()
+}
+
+/// On the web: writes the session to `localStorage`.
+#[cfg(target_arch = "wasm32")]
+pub fn save(s: &Session) -> Result<(), String> {
+    let text = serde_json::to_string(s).map_err(|e| e.to_string())?;
+    local_storage()
+        .ok_or("the browser's localStorage is not available")?
+        .set_item(WEB_STORAGE_KEY, &text)
+        .map_err(|_| {
+            "the browser refused to store the session (storage full or disabled)".to_string()
+        })
 }

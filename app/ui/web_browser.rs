@@ -1,0 +1,459 @@
+//! The browser-only side of the app (wasm32): files opened and saved through the browser (rfd's
+//! `AsyncFileDialog`, dropped files), recordings opened for the chat's replay provider, and the API key in
+//! the tab's `sessionStorage` (never in a saved file; gone when the tab closes).
+
+use super::web::{builtin_dir, builtin_recording, builtin_scene_at, BUILTIN_SCENES};
+use super::{BtApp, Document, Pending, ProviderKind};
+use std::cell::RefCell;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::mpsc;
+
+/// Where the API key typed in the model settings is kept for the tab's lifetime.
+const KEY_STORAGE: &str = "bt-builder.api-key";
+
+thread_local! {
+    /// Recordings opened in this page, by file name (the replay provider reads them from here).
+    static RECORDINGS: RefCell<HashMap<String, String>> = RefCell::new(HashMap::new());
+}
+
+/// The text of a recording for the replay provider: a built-in one, or one opened in this page.
+pub fn recording_text(file: &str) -> Option<String> {
+    if let Some(t) = builtin_recording(file) {
+        return Some(t.to_string());
+    }
+    RECORDINGS.with(|r| r.borrow().get(file.trim()).cloned())
+}
+
+/// What a file dialog running on the browser's event loop came back with.
+enum FileEvent {
+    /// Files picked or dropped: name and bytes.
+    Opened(Vec<(String, Vec<u8>)>),
+    /// A download was offered; for the tree, the text that was saved.
+    Saved {
+        name: String,
+        tree_text: Option<String>,
+    },
+}
+
+/// The browser side's state in the app.
+pub struct WebState {
+    tx: mpsc::Sender<FileEvent>,
+    rx: mpsc::Receiver<FileEvent>,
+    key_loaded: bool,
+    stored_key: String,
+}
+
+impl Default for WebState {
+    fn default() -> Self {
+        let (tx, rx) = mpsc::channel();
+        WebState {
+            tx,
+            rx,
+            key_loaded: false,
+            stored_key: String::new(),
+        }
+    }
+}
+
+fn session_storage() -> Option<web_sys::Storage> {
+    web_sys::window()?.session_storage().ok()?
+}
+
+impl BtApp {
+    /// Once per frame: picks up finished file dialogs, and keeps the API key in `sessionStorage`.
+    pub(super) fn web_frame(&mut self) {
+        if !self.web.key_loaded {
+            self.web.key_loaded = true;
+            if let Some(k) = session_storage().and_then(|s| s.get_item(KEY_STORAGE).ok().flatten())
+            {
+                if self.chat.api_key.is_empty() {
+                    self.chat.api_key = k.clone();
+                }
+                self.web.stored_key = k;
+            }
+        }
+        if self.chat.api_key != self.web.stored_key {
+            if let Some(s) = session_storage() {
+                let _ = if self.chat.api_key.is_empty() {
+                    s.remove_item(KEY_STORAGE)
+                } else {
+                    s.set_item(KEY_STORAGE, &self.chat.api_key)
+                };
+            }
+            self.web.stored_key = self.chat.api_key.clone();
+        }
+        while let Ok(e) = self.web.rx.try_recv() {
+            match e {
+                FileEvent::Opened(files) => self.open_web_files(files),
+                FileEvent::Saved { name, tree_text } => {
+                    if tree_text.as_deref() == Some(self.doc.text.as_str()) {
+                        self.doc.mark_saved();
+                        self.doc.tree_path = Some(PathBuf::from(&name));
+                    }
+                    self.status = format!("Offered {name} as a download.");
+                }
+            }
+        }
+    }
+
+    /// The File menu's browser entries.
+    pub(super) fn web_file_menu(&mut self, ui: &mut egui::Ui) {
+        if ui
+            .button("Open files…")
+            .on_hover_text(
+                "A tree (.mdsl, .json, .xml), scene files (environment.json, actions.json5, trees) or a \
+                 model recording (.json) for the chat's replay provider. Files can also be dropped on the page.",
+            )
+            .clicked()
+        {
+            ui.close();
+            let tx = self.web.tx.clone();
+            let ctx = ui.ctx().clone();
+            wasm_bindgen_futures::spawn_local(async move {
+                let picked = rfd::AsyncFileDialog::new()
+                    .set_title("Open a tree, scene files or a recording")
+                    .add_filter("trees, scenes, recordings", &["mdsl", "json", "json5", "xml"])
+                    .pick_files()
+                    .await;
+                if let Some(handles) = picked {
+                    let mut files = Vec::new();
+                    for h in handles {
+                        files.push((h.file_name(), h.read().await));
+                    }
+                    let _ = tx.send(FileEvent::Opened(files));
+                    ctx.request_repaint();
+                }
+            });
+        }
+        if ui.button("Save tree (download)…").clicked() {
+            ui.close();
+            let name = self
+                .doc
+                .tree_path
+                .as_ref()
+                .and_then(|p| p.file_name())
+                .map(|n| n.to_string_lossy().into_owned())
+                .filter(|n| n.ends_with(".mdsl"))
+                .unwrap_or_else(|| "tree.mdsl".into());
+            let text = self.doc.text.clone();
+            self.download(name, text.clone().into_bytes(), Some(text), ui.ctx());
+        }
+        if ui.button("Save environment.json (download)…").clicked() {
+            ui.close();
+            let json = self.doc.scene.environment.to_json_string();
+            self.download("environment.json".into(), json.into_bytes(), None, ui.ctx());
+        }
+        let recording = self.chat.recording().filter(|r| !r.exchanges.is_empty());
+        if ui
+            .add_enabled(
+                recording.is_some(),
+                egui::Button::new("Save chat recording (download)…"),
+            )
+            .on_hover_text("Turn on recording in the chat's model settings first")
+            .clicked()
+        {
+            ui.close();
+            if let Some(r) = recording {
+                let json = r.to_json_string();
+                self.download("recording.json".into(), json.into_bytes(), None, ui.ctx());
+            }
+        }
+        ui.menu_button("Built-in scenes", |ui| {
+            for b in BUILTIN_SCENES {
+                if ui.button(b.name).clicked() {
+                    ui.close();
+                    self.guarded(Pending::Open(builtin_dir(b.name)));
+                }
+            }
+        });
+        if ui
+            .button("Offline chat demo (replay)")
+            .on_hover_text(
+                "The chat answers from the built-in recording; its instruction is typed in",
+            )
+            .clicked()
+        {
+            ui.close();
+            if let Err(e) = self.use_builtin_replay() {
+                self.status = e;
+            }
+        }
+    }
+
+    /// Offers `bytes` as a download named `name` (rfd's save dialog: the browser saves it).
+    fn download(
+        &mut self,
+        name: String,
+        bytes: Vec<u8>,
+        tree_text: Option<String>,
+        ctx: &egui::Context,
+    ) {
+        let tx = self.web.tx.clone();
+        let ctx = ctx.clone();
+        wasm_bindgen_futures::spawn_local(async move {
+            let handle = rfd::AsyncFileDialog::new()
+                .set_file_name(&name)
+                .save_file()
+                .await;
+            if let Some(h) = handle {
+                if h.write(&bytes).await.is_ok() {
+                    let _ = tx.send(FileEvent::Saved { name, tree_text });
+                    ctx.request_repaint();
+                }
+            }
+        });
+    }
+
+    /// Files dropped on the page: read on the browser's event loop, opened on a later frame.
+    pub(super) fn open_dropped(
+        &mut self,
+        dropped: Vec<egui::DroppedFileHandle>,
+        ctx: &egui::Context,
+    ) {
+        if dropped.is_empty() {
+            return;
+        }
+        let tx = self.web.tx.clone();
+        let ctx = ctx.clone();
+        wasm_bindgen_futures::spawn_local(async move {
+            let mut files = Vec::new();
+            for f in dropped {
+                let name = f
+                    .path()
+                    .file_name()
+                    .map(|n| n.to_string_lossy().into_owned())
+                    .unwrap_or_default();
+                if let Ok(bytes) = f.bytes_async().await {
+                    files.push((name, bytes));
+                }
+            }
+            let _ = tx.send(FileEvent::Opened(files));
+            ctx.request_repaint();
+        });
+    }
+
+    /// Opens files that came from the browser: a recording goes to the chat's replay provider, scene
+    /// files make a new scene (missing parts are kept from the current one), a tree replaces the tree.
+    fn open_web_files(&mut self, files: Vec<(String, Vec<u8>)>) {
+        let mut environment = None;
+        let mut actions = None;
+        let mut trees: Vec<(String, String)> = Vec::new();
+        let mut notes = Vec::new();
+        for (name, bytes) in files {
+            let text = match String::from_utf8(bytes) {
+                Ok(t) => t,
+                Err(_) => {
+                    notes.push(format!("{name}: not a text file"));
+                    continue;
+                }
+            };
+            let lower = name.to_ascii_lowercase();
+            if lower.ends_with(".json5") {
+                actions = Some((name, text));
+            } else if lower.ends_with(".json") {
+                let value: Option<serde_json::Value> = serde_json::from_str(&text).ok();
+                if value.as_ref().is_some_and(|v| v.get("exchanges").is_some()) {
+                    match crate::model::Recording::from_json_str(&text) {
+                        Ok(_) => {
+                            RECORDINGS.with(|r| r.borrow_mut().insert(name.clone(), text));
+                            self.chat.settings.provider = ProviderKind::Replay(name.clone());
+                            notes.push(format!("the chat now replays {name}"));
+                        }
+                        Err(e) => notes.push(format!("{name}: {e}")),
+                    }
+                } else if crate::scene::Environment::from_json_str(&text).is_ok() {
+                    environment = Some((name, text));
+                } else {
+                    trees.push((name, text));
+                }
+            } else {
+                trees.push((name, text));
+            }
+        }
+        if environment.is_some() || actions.is_some() {
+            self.open_uploaded_scene(environment, actions, &trees, &mut notes);
+        } else if let Some((name, text)) = trees.first() {
+            match self.open_tree_text(name, text) {
+                Ok(()) => self.doc.mark_saved(),
+                Err(e) => notes.push(e),
+            }
+        }
+        if !notes.is_empty() {
+            self.status = notes.join("; ");
+        }
+    }
+
+    fn open_uploaded_scene(
+        &mut self,
+        environment: Option<(String, String)>,
+        actions: Option<(String, String)>,
+        trees: &[(String, String)],
+        notes: &mut Vec<String>,
+    ) {
+        let env = match &environment {
+            Some((name, text)) => match crate::scene::Environment::from_json_str(text) {
+                Ok(e) => e,
+                Err(e) => {
+                    notes.push(format!("{name}: {e}"));
+                    return;
+                }
+            },
+            None => self.doc.scene.environment.clone(),
+        };
+        let acts = match &actions {
+            Some((name, text)) => match crate::actions::ActionSet::from_json5(text) {
+                Ok(a) => a,
+                Err(e) => {
+                    notes.push(format!("{name}: {e}"));
+                    return;
+                }
+            },
+            None => self.doc.scene.actions.clone(),
+        };
+        let scene = crate::scene::Scene {
+            name: "opened".into(),
+            environment: env,
+            actions: acts,
+            trees: trees
+                .iter()
+                .map(|(n, t)| crate::scene::TreeFile {
+                    name: n.trim_end_matches(".mdsl").to_string(),
+                    text: t.clone(),
+                })
+                .collect(),
+        };
+        let tree_text = if trees.is_empty() {
+            Some(self.doc.text.clone())
+        } else {
+            None
+        };
+        self.doc = Document::new(scene, None, tree_text);
+        self.doc.tree_path = trees.first().map(|(n, _)| PathBuf::from(n));
+        self.scene_json = self.doc.scene.environment.to_json_string();
+        self.scene_json_error = None;
+        self.rebuild_world();
+        notes.insert(
+            0,
+            format!(
+                "Opened the scene files ({} finding(s))",
+                self.doc.scene_findings.len()
+            ),
+        );
+    }
+
+    /// Opens what a folder stands for in the browser: a built-in scene.
+    pub(super) fn open_web_dir(&mut self, dir: &Path) {
+        match builtin_scene_at(dir) {
+            Some(b) => {
+                if let Err(e) = self.open_builtin_scene(b.name) {
+                    self.status = e;
+                }
+            }
+            None => {
+                self.status = format!(
+                    "{}: in the browser, open scene files with File → Open files…",
+                    dir.display()
+                )
+            }
+        }
+    }
+}
+
+/// The app's wgpu device, for rendering the head camera of VLM visual checks in the browser.
+struct WebGpu {
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+    renderer: Option<(crate::render::Renderer, crate::render::RenderTarget)>,
+}
+
+thread_local! {
+    static GPU: RefCell<Option<WebGpu>> = const { RefCell::new(None) };
+}
+
+impl BtApp {
+    /// Gives the browser build's VLM visual checks the app's wgpu device and queue (the web entry passes
+    /// eframe's); without it they report that the camera image cannot be rendered.
+    pub fn use_web_gpu(device: wgpu::Device, queue: wgpu::Queue) {
+        GPU.with(|g| {
+            *g.borrow_mut() = Some(WebGpu {
+                device,
+                queue,
+                renderer: None,
+            })
+        });
+    }
+}
+
+/// Waits `ms` milliseconds on the browser's event loop.
+async fn sleep_ms(ms: i32) {
+    let promise = js_sys::Promise::new(&mut |resolve, _reject| {
+        if let Some(w) = web_sys::window() {
+            let _ = w.set_timeout_with_callback_and_timeout_and_arguments_0(&resolve, ms);
+        }
+    });
+    let _ = wasm_bindgen_futures::JsFuture::from(promise).await;
+}
+
+/// Starts rendering the head camera at [`crate::vision::IMAGE_SIZE`] through the app's device; the
+/// readback is taken later without blocking.
+fn start_head_camera_render(
+    pending: &crate::sim::PendingQuestion,
+) -> Result<(crate::render::Readback, wgpu::Device), String> {
+    use crate::render::{RenderTarget, Renderer};
+    // As the native offscreen renderer: the shader encodes sRGB itself (PNG-ready bytes), 4x MSAA.
+    const OFFSCREEN_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
+    const OFFSCREEN_SAMPLES: u32 = 4;
+    let size = crate::vision::IMAGE_SIZE;
+    GPU.with(|g| {
+        let mut g = g.borrow_mut();
+        let gpu = g.as_mut().ok_or(
+            "visual checks need the app's GPU device to render the camera image, and there is none",
+        )?;
+        let device = &gpu.device;
+        let (renderer, target) = gpu.renderer.get_or_insert_with(|| {
+            let r = Renderer::with_sample_count(device, OFFSCREEN_FORMAT, OFFSCREEN_SAMPLES);
+            let t = RenderTarget::for_renderer(device, &r, size);
+            (r, t)
+        });
+        target.ensure_size(device, size);
+        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("visual check camera"),
+        });
+        renderer.render_to(&mut encoder, target, &pending.scene, &pending.camera);
+        let readback = crate::render::Readback::copy(device, &mut encoder, &target.color)
+            .map_err(|e| format!("rendering the head camera: {e}"))?;
+        gpu.queue.submit([encoder.finish()]);
+        Ok((readback, device.clone()))
+    })
+}
+
+/// A VLM visual check in the browser: renders the head camera through the app's device, reads the image
+/// back without blocking (polled on later turns of the event loop), and asks the model.
+pub(super) async fn visual_check(
+    pending: crate::sim::PendingQuestion,
+    provider: std::sync::Arc<crate::model::Provider>,
+    prompts: crate::planner::PromptSet,
+) -> Result<(crate::sim::Judgement, crate::sim::Evidence), String> {
+    use crate::vision::{evidence, failure_message, judgement_of, request_for, IMAGE_SIZE};
+    let (mut readback, device) = start_head_camera_render(&pending)?;
+    let mut waited = 0;
+    let rgba = loop {
+        if let Some(r) = readback.try_take(&device) {
+            break r.map_err(|e| format!("reading the head camera image back: {e}"))?;
+        }
+        if waited > 20_000 {
+            return Err("the head camera image did not come back from the GPU within 20 s".into());
+        }
+        sleep_ms(10).await;
+        waited += 10;
+    };
+    let (w, h) = IMAGE_SIZE;
+    let png = crate::render::encode_png(w, h, &rgba).map_err(|e| e.to_string())?;
+    let req = request_for(&prompts, &pending, &png);
+    let reply = provider
+        .chat(&req, false, &mut |_| {})
+        .await
+        .map_err(|e| failure_message(&pending.question.text, &e))?;
+    Ok((judgement_of(&reply.text), evidence(&req, png, &reply)))
+}

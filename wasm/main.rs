@@ -1,0 +1,309 @@
+//! The browser build's web entry (`bt-builder-web`, built by `wasm/build.sh`): the whole app on the page's
+//! canvas through eframe's `WebRunner` (WebGPU where the browser has it, WebGL2 otherwise), started and
+//! driven from JavaScript through [`WebHandle`].
+//!
+//! The page (`wasm/index.html`) creates the handle and starts it with the page's query string, so demo
+//! links such as `?scene=cafe&tree=clear_cups&autoplay=1` pick the scene and tree and start playback.
+//! `wasm/bt-builder.js` wraps the handle for embedding and tests.
+
+#[cfg(not(target_arch = "wasm32"))]
+fn main() {
+    eprintln!("bt-builder-web is the browser build: build it with wasm/build.sh and open the page it writes");
+    std::process::exit(2);
+}
+
+/// Nothing starts by itself: the page calls `new WebHandle()` and `start(canvas, query)`.
+#[cfg(target_arch = "wasm32")]
+fn main() {}
+
+#[cfg(target_arch = "wasm32")]
+pub use web::WebHandle;
+
+#[cfg(target_arch = "wasm32")]
+mod web {
+    use bt_builder::ui::BtApp;
+    use std::cell::{Cell, RefCell};
+    use std::rc::Rc;
+    use wasm_bindgen::prelude::*;
+    use wasm_bindgen::JsCast;
+
+    /// Milliseconds since the page started loading (`performance.now()`).
+    fn now_ms() -> f64 {
+        web_sys::window()
+            .and_then(|w| w.performance())
+            .map(|p| p.now())
+            .unwrap_or(0.0)
+    }
+
+    /// Times and facts the page reports through the handle.
+    #[derive(Default)]
+    struct Facts {
+        /// When `start` was called.
+        start_ms: Cell<Option<f64>>,
+        /// When the first frame had been painted (the animation frame after it).
+        first_frame_ms: Cell<Option<f64>>,
+        /// The graphics backend in use.
+        backend: RefCell<String>,
+        /// What the start link could not do.
+        link_problems: RefCell<Vec<String>>,
+        /// The app's egui context, to repaint after the handle changed something.
+        ctx: RefCell<Option<egui::Context>>,
+    }
+
+    /// The app plus what the handle needs to reach it.
+    struct WebApp {
+        app: BtApp,
+        frames: u64,
+        facts: Rc<Facts>,
+    }
+
+    impl eframe::App for WebApp {
+        fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
+            eframe::App::ui(&mut self.app, ui, frame);
+            self.frames += 1;
+            if self.frames == 1 {
+                // The first frame is painted right after this returns; the next animation frame
+                // callback runs once it has been handed to the compositor.
+                let facts = self.facts.clone();
+                let done = Closure::once_into_js(move || {
+                    facts.first_frame_ms.set(Some(now_ms()));
+                });
+                if let Some(w) = web_sys::window() {
+                    let _ = w.request_animation_frame(done.unchecked_ref());
+                }
+            }
+        }
+
+        fn as_any_mut(&mut self) -> Option<&mut dyn std::any::Any> {
+            Some(self)
+        }
+    }
+
+    /// The JavaScript handle: starts the app on a canvas, loads scenes and trees, steps and plays the run,
+    /// and reads its state. Methods that change the app throw when the app is not running (not started
+    /// yet, or stopped by a panic).
+    #[wasm_bindgen]
+    pub struct WebHandle {
+        runner: eframe::WebRunner,
+        facts: Rc<Facts>,
+    }
+
+    fn err(e: impl std::fmt::Display) -> JsValue {
+        JsValue::from(js_sys::Error::new(&e.to_string()))
+    }
+
+    #[wasm_bindgen]
+    impl WebHandle {
+        /// A handle; logs go to the browser console, panics are caught and reported by the handle.
+        #[wasm_bindgen(constructor)]
+        #[allow(clippy::new_without_default)]
+        pub fn new() -> WebHandle {
+            let _ = eframe::WebLogger::init(log::LevelFilter::Warn);
+            WebHandle {
+                runner: eframe::WebRunner::new(),
+                facts: Rc::new(Facts::default()),
+            }
+        }
+
+        /// Starts the app on `canvas`; `query` is the page's query string (a demo link).
+        pub async fn start(
+            &self,
+            canvas: web_sys::HtmlCanvasElement,
+            query: String,
+        ) -> Result<(), JsValue> {
+            self.facts.start_ms.set(Some(now_ms()));
+            let facts = self.facts.clone();
+            let mut options = eframe::WebOptions::default();
+            // `gpu=webgl` / `gpu=webgpu` in the link narrow the choice (eframe tries WebGPU, then WebGL2).
+            if let Some(gpu) = BtApp::gpu_for_query(&query) {
+                if let egui_wgpu::WgpuSetup::CreateNew(c) = &mut options.wgpu_options.wgpu_setup {
+                    c.instance_descriptor.backends = if gpu == "webgpu" {
+                        wgpu::Backends::BROWSER_WEBGPU
+                    } else {
+                        wgpu::Backends::GL
+                    };
+                }
+            }
+            self.runner
+                .start(
+                    canvas,
+                    options,
+                    Box::new(move |cc| {
+                        let backend = match cc.wgpu_render_state.as_ref() {
+                            Some(rs) => match rs.adapter.get_info().backend {
+                                wgpu::Backend::BrowserWebGpu => "webgpu".to_string(),
+                                wgpu::Backend::Gl => "webgl2".to_string(),
+                                other => format!("{other:?}").to_lowercase(),
+                            },
+                            None => "none".to_string(),
+                        };
+                        *facts.backend.borrow_mut() = backend;
+                        *facts.ctx.borrow_mut() = Some(cc.egui_ctx.clone());
+                        if let Some(rs) = cc.wgpu_render_state.as_ref() {
+                            BtApp::use_web_gpu(rs.device.clone(), rs.queue.clone());
+                        }
+                        let mut app = BtApp::new(cc, BtApp::start_options_for_query(&query));
+                        *facts.link_problems.borrow_mut() = app.apply_query(&query);
+                        Ok(Box::new(WebApp {
+                            app,
+                            frames: 0,
+                            facts,
+                        }))
+                    }),
+                )
+                .await
+        }
+
+        fn with_app<T>(&self, f: impl FnOnce(&mut BtApp) -> T) -> Result<T, JsValue> {
+            let mut web = self.runner.app_mut::<WebApp>().ok_or_else(|| {
+                err("the app is not running (not started, or stopped by a panic)")
+            })?;
+            let out = f(&mut web.app);
+            drop(web);
+            if let Some(ctx) = self.facts.ctx.borrow().as_ref() {
+                ctx.request_repaint();
+            }
+            Ok(out)
+        }
+
+        /// Opens a built-in scene (`cafe`, `coffee`, `wipe`, `cookies`) with its first tree.
+        #[wasm_bindgen(js_name = loadScene)]
+        pub fn load_scene(&self, name: &str) -> Result<(), JsValue> {
+            self.with_app(|a| a.open_builtin_scene(name))?.map_err(err)
+        }
+
+        /// Loads one of the scene's trees by name (e.g. `clear_cups`).
+        #[wasm_bindgen(js_name = loadTree)]
+        pub fn load_tree(&self, name: &str) -> Result<(), JsValue> {
+            self.with_app(|a| a.open_scene_tree(name))?.map_err(err)
+        }
+
+        /// Replaces the tree by a text (MDSL, Mistreevous JSON or BehaviorTree.CPP XML); throws with the
+        /// parse error when it does not parse (the tree stays).
+        #[wasm_bindgen(js_name = setTreeText)]
+        pub fn set_tree_text(&self, text: &str) -> Result<(), JsValue> {
+            self.with_app(|a| a.open_tree_text("", text))?.map_err(err)
+        }
+
+        /// Applies a demo link's query string (`scene=…&tree=…&autoplay=1`); returns what it could not do.
+        #[wasm_bindgen(js_name = applyLink)]
+        pub fn apply_link(&self, query: &str) -> Result<Vec<String>, JsValue> {
+            self.with_app(|a| a.apply_query(query))
+        }
+
+        /// Runs `ticks` ticks of the tree now (pausing playback); returns the last tick.
+        pub fn step(&self, ticks: u32) -> Result<f64, JsValue> {
+            self.with_app(|a| a.step_ticks(ticks) as f64)
+        }
+
+        /// Starts playback (over again when the run has ended).
+        pub fn play(&self) -> Result<(), JsValue> {
+            self.with_app(|a| a.set_playing(true))
+        }
+
+        /// Pauses playback.
+        pub fn pause(&self) -> Result<(), JsValue> {
+            self.with_app(|a| a.set_playing(false))
+        }
+
+        /// Starts the run over.
+        pub fn reset(&self) -> Result<(), JsValue> {
+            self.with_app(|a| a.reset())
+        }
+
+        /// Sets the playback speed, simulated seconds per second (0.25 to 64).
+        #[wasm_bindgen(js_name = setSpeed)]
+        pub fn set_speed(&self, speed: f32) -> Result<(), JsValue> {
+            self.with_app(|a| a.set_speed(speed))
+        }
+
+        /// Who answers visual checks: `truth`, `vlm` (the model set with `setModel`) or
+        /// `misjudge:<0..1>`; the run starts over.
+        #[wasm_bindgen(js_name = setPerception)]
+        pub fn set_perception(&self, kind: &str) -> Result<(), JsValue> {
+            self.with_app(|a| a.set_perception(kind))?.map_err(err)
+        }
+
+        /// Points the chat and VLM visual checks at an OpenAI-compatible server (`…/v1`). The key, when
+        /// given, stays in memory and the tab's sessionStorage, never in a saved file.
+        #[wasm_bindgen(js_name = setModel)]
+        pub fn set_model(
+            &self,
+            base_url: &str,
+            model: &str,
+            api_key: Option<String>,
+        ) -> Result<(), JsValue> {
+            self.with_app(|a| a.set_model(base_url, model, api_key.as_deref().unwrap_or("")))
+        }
+
+        /// Types `text` into the chat and sends it (to the model set, or the replay of the offline demo).
+        #[wasm_bindgen(js_name = sendChat)]
+        pub fn send_chat(&self, text: &str) -> Result<(), JsValue> {
+            let ctx = self
+                .facts
+                .ctx
+                .borrow()
+                .clone()
+                .ok_or_else(|| err("the app is not running"))?;
+            self.with_app(|a| {
+                *a.chat_input_mut() = text.to_string();
+                a.send_chat(&ctx);
+            })
+        }
+
+        /// Switches the chat to the built-in recording and types its instruction in (the offline demo).
+        #[wasm_bindgen(js_name = useReplay)]
+        pub fn use_replay(&self) -> Result<(), JsValue> {
+            self.with_app(|a| a.use_builtin_replay())?.map_err(err)
+        }
+
+        /// The run's state: `{scene, tree, root, tick, last_tick, sim_time, playing, finished, waiting,
+        /// step, paused_because, errors, status, frames, nodes: [{id, label, state}], backend,
+        /// first_frame_ms, start_ms, link_problems}`.
+        pub fn state(&self) -> Result<JsValue, JsValue> {
+            let summary = self.with_app(|a| serde_json::to_value(a.run_summary()))?;
+            let mut v = summary.map_err(err)?;
+            if let Some(o) = v.as_object_mut() {
+                o.insert("backend".into(), self.facts.backend.borrow().clone().into());
+                o.insert(
+                    "first_frame_ms".into(),
+                    self.facts.first_frame_ms.get().into(),
+                );
+                o.insert("start_ms".into(), self.facts.start_ms.get().into());
+                o.insert(
+                    "link_problems".into(),
+                    self.facts.link_problems.borrow().clone().into(),
+                );
+            }
+            js_sys::JSON::parse(&v.to_string())
+        }
+
+        /// The built-in scenes and their trees: `{cafe: ["clear_cups"], ...}`.
+        pub fn scenes() -> Result<JsValue, JsValue> {
+            js_sys::JSON::parse(&BtApp::builtin_scene_trees_json())
+        }
+
+        /// Milliseconds from the start of page load to the first painted frame (`null` before it).
+        #[wasm_bindgen(js_name = firstFrameMs)]
+        pub fn first_frame_ms(&self) -> Option<f64> {
+            self.facts.first_frame_ms.get()
+        }
+
+        /// Whether the app has panicked (it stops then).
+        #[wasm_bindgen(js_name = hasPanicked)]
+        pub fn has_panicked(&self) -> bool {
+            self.runner.has_panicked()
+        }
+
+        /// The panic's message, if the app panicked.
+        #[wasm_bindgen(js_name = panicMessage)]
+        pub fn panic_message(&self) -> Option<String> {
+            self.runner.panic_summary().map(|s| s.message())
+        }
+
+        /// Stops the app and releases the canvas.
+        pub fn destroy(&self) {
+            self.runner.destroy();
+        }
+    }
+}

@@ -1,0 +1,384 @@
+// The browser test of the web build: serves the built folder on 127.0.0.1, opens it in Debian's headless
+// Chromium (driven by playwright-core, never a downloaded browser), waits for the first frame, runs the
+// cafe demo through the JavaScript handle until the tree succeeds, opens a demo link that autoplays
+// another scene, and saves screenshots of the viewport and the tree. Any panic, page error or console
+// error fails it. Prints the .wasm size (raw and gzip) and the time from page load to the first frame.
+//
+//   node wasm/test/browser-test.mjs [--dist DIR] [--out DIR] [--chromium PATH] [--no-webgpu]
+
+import { chromium } from "playwright-core";
+import fs from "node:fs";
+import http from "node:http";
+import path from "node:path";
+import zlib from "node:zlib";
+
+const GOAL_RAW = 12 * 1024 * 1024;
+const GOAL_GZIP = 4 * 1024 * 1024;
+const GOAL_FIRST_FRAME_MS = 3000;
+
+function parseArgs(argv) {
+  const a = {
+    dist: "target/web-dist",
+    out: "target/web-test",
+    chromium: process.env.CHROMIUM || "/usr/bin/chromium",
+    webgpu: true,
+  };
+  for (let i = 0; i < argv.length; i++) {
+    const k = argv[i];
+    if (k === "--dist") a.dist = argv[++i];
+    else if (k === "--out") a.out = argv[++i];
+    else if (k === "--chromium") a.chromium = argv[++i];
+    else if (k === "--no-webgpu") a.webgpu = false;
+    else throw new Error(`unknown option ${k}`);
+  }
+  return a;
+}
+
+const TYPES = {
+  ".html": "text/html; charset=utf-8",
+  ".js": "text/javascript; charset=utf-8",
+  ".mjs": "text/javascript; charset=utf-8",
+  ".wasm": "application/wasm",
+  ".json": "application/json",
+  ".css": "text/css",
+  ".png": "image/png",
+};
+
+/** What one visual-check image sent to the stub model looked like. */
+function pngFacts(dataUrl) {
+  const b64 = dataUrl.replace(/^data:image\/png;base64,/, "");
+  const png = Buffer.from(b64, "base64");
+  const facts = { bytes: png.length, png: png.subarray(1, 4).toString() === "PNG" };
+  if (!facts.png) return facts;
+  facts.width = png.readUInt32BE(16);
+  facts.height = png.readUInt32BE(20);
+  // The pixels' variety: distinct byte values of the inflated image data (a blank image has a handful).
+  const idat = [];
+  for (let at = 8; at + 8 <= png.length; ) {
+    const len = png.readUInt32BE(at);
+    const type = png.subarray(at + 4, at + 8).toString();
+    if (type === "IDAT") idat.push(png.subarray(at + 8, at + 8 + len));
+    at += 12 + len;
+  }
+  const data = zlib.inflateSync(Buffer.concat(idat));
+  facts.distinct_bytes = new Set(data).size;
+  return facts;
+}
+
+/**
+ * A stand-in vision-language model (OpenAI chat completions): answers the cafe tree's visual checks so
+ * that one cup is checked, found empty and thrown away, then the goal holds. Records what it was sent.
+ */
+function stubModel(req, body, calls) {
+  const r = JSON.parse(body);
+  const user = r.messages.filter((m) => m.role === "user").pop();
+  const parts = Array.isArray(user.content) ? user.content : [{ type: "text", text: user.content }];
+  const text = parts.filter((p) => p.type === "text").map((p) => p.text).join("\n");
+  const image = parts.find((p) => p.type === "image_url");
+  const q = (text.match(/"([^"]+)"/) || [null, text])[1];
+  const goalSeen = calls.filter((c) => /no cups on the table/.test(c.question)).length;
+  let yes = true;
+  if (/no cups on the table/.test(q)) yes = goalSeen > 0;
+  else if (/contains liquid/.test(q)) yes = false;
+  calls.push({
+    question: q,
+    answer: yes ? "yes" : "no",
+    authorization: req.headers.authorization || null,
+    image: image ? pngFacts(image.image_url.url) : null,
+  });
+  const content = JSON.stringify({ answer: yes ? "yes" : "no", reason: "the stand-in model's scripted answer" });
+  return {
+    id: `stub-${calls.length}`,
+    object: "chat.completion",
+    created: 0,
+    model: "stub-vlm",
+    choices: [{ index: 0, message: { role: "assistant", content }, finish_reason: "stop" }],
+  };
+}
+
+/**
+ * A static file server on 127.0.0.1 (a free port) with the stand-in model at /v1/chat/completions;
+ * resolves to its base URL, the model's calls and a close function.
+ */
+function serve(root) {
+  const base = path.resolve(root);
+  const calls = [];
+  const server = http.createServer((req, res) => {
+    const url = new URL(req.url, "http://127.0.0.1");
+    if (req.method === "POST" && url.pathname === "/v1/chat/completions") {
+      let body = "";
+      req.on("data", (c) => (body += c));
+      req.on("end", () => {
+        try {
+          const reply = stubModel(req, body, calls);
+          res.writeHead(200, { "Content-Type": "application/json" });
+          res.end(JSON.stringify(reply));
+        } catch (e) {
+          res.writeHead(400, { "Content-Type": "application/json" });
+          res.end(JSON.stringify({ error: { message: String(e) } }));
+        }
+      });
+      return;
+    }
+    if (url.pathname === "/favicon.ico") {
+      res.writeHead(204);
+      res.end();
+      return;
+    }
+    let file = path.normalize(path.join(base, decodeURIComponent(url.pathname)));
+    if (!file.startsWith(base)) {
+      res.writeHead(403);
+      res.end();
+      return;
+    }
+    if (fs.existsSync(file) && fs.statSync(file).isDirectory()) file = path.join(file, "index.html");
+    fs.readFile(file, (err, body) => {
+      if (err) {
+        res.writeHead(404);
+        res.end("not found");
+        return;
+      }
+      res.writeHead(200, {
+        "Content-Type": TYPES[path.extname(file)] || "application/octet-stream",
+        "Cache-Control": "no-store",
+      });
+      res.end(body);
+    });
+  });
+  return new Promise((resolve) => {
+    server.listen(0, "127.0.0.1", () => {
+      const { port } = server.address();
+      resolve({ url: `http://127.0.0.1:${port}`, calls, close: () => new Promise((r) => server.close(r)) });
+    });
+  });
+}
+
+const MB = (n) => (n / 1048576).toFixed(2);
+
+function check(cond, message) {
+  if (!cond) throw new Error(message);
+}
+
+/** Opens a page that records console errors, page errors and crashes into `problems`. */
+async function openPage(browser, problems, label) {
+  const page = await browser.newPage({ viewport: { width: 1600, height: 960 } });
+  page.on("console", (msg) => {
+    const line = `[${label}] console.${msg.type()}: ${msg.text()}`;
+    if (msg.type() === "error") problems.push(line);
+    else if (msg.type() === "warning") console.log(line);
+    if (/panicked/i.test(msg.text()) && msg.type() !== "error") problems.push(line);
+  });
+  page.on("pageerror", (e) => problems.push(`[${label}] page error: ${e.message}`));
+  page.on("crash", () => problems.push(`[${label}] the page crashed`));
+  return page;
+}
+
+/** Waits for the app's handle and its first painted frame; returns the state then. */
+async function firstFrame(page, timeout = 60000) {
+  await page.waitForFunction(() => window.btBuilder && window.btBuilder.firstFrameMs() !== null, null, {
+    timeout,
+  });
+  return page.evaluate(() => window.btBuilder.state());
+}
+
+async function launch(exe, extra) {
+  return chromium.launch({
+    executablePath: exe,
+    headless: true,
+    args: [
+      "--no-sandbox",
+      "--disable-background-networking",
+      "--disable-component-update",
+      "--no-first-run",
+      "--disable-sync",
+      "--disable-dev-shm-usage",
+      ...extra,
+    ],
+  });
+}
+
+async function main() {
+  const args = parseArgs(process.argv.slice(2));
+  const wasmFile = path.join(args.dist, "bt-builder-web_bg.wasm");
+  check(fs.existsSync(wasmFile), `${wasmFile} is missing: run bash wasm/build.sh first`);
+  check(fs.existsSync(args.chromium), `${args.chromium} is missing: apt-get install -y chromium`);
+  fs.mkdirSync(args.out, { recursive: true });
+
+  const wasm = fs.readFileSync(wasmFile);
+  const raw = wasm.length;
+  const gzip = zlib.gzipSync(wasm, { level: 9 }).length;
+  console.log(`wasm size: ${raw} bytes raw (${MB(raw)} MB), ${gzip} bytes gzip -9 (${MB(gzip)} MB)`);
+
+  const server = await serve(args.dist);
+  const problems = [];
+  const summary = { wasm_raw_bytes: raw, wasm_gzip_bytes: gzip };
+  let browser = await launch(args.chromium, []);
+  try {
+    console.log(`browser: ${browser.version()}; page: ${server.url}/`);
+
+    // 1. The page on its own: the cafe demo, first frame, the handle.
+    const page = await openPage(browser, problems, "webgl2");
+    const t0 = Date.now();
+    await page.goto(`${server.url}/`, { waitUntil: "load" });
+    const s0 = await firstFrame(page);
+    summary.first_frame_ms = Math.round(s0.first_frame_ms);
+    summary.backend = s0.backend;
+    console.log(
+      `first frame: ${summary.first_frame_ms} ms from page load (wall clock ${Date.now() - t0} ms); ` +
+        `backend ${s0.backend}; scene ${s0.scene}, ${s0.nodes.length} nodes, root ${s0.root}`,
+    );
+    check(s0.scene === "cafe", `the page opens on the cafe demo, not ${s0.scene}`);
+    check(s0.nodes.length > 5, "the tree has its nodes");
+    check(s0.backend === "webgl2" || s0.backend === "webgpu", `a GPU backend, not ${s0.backend}`);
+
+    // 2. Step by step through the handle.
+    const stepped = await page.evaluate(() => {
+      const bt = window.btBuilder;
+      bt.reset();
+      const tick = bt.step(5);
+      return { tick, state: bt.state() };
+    });
+    check(stepped.tick === 5, `five steps reach tick 5, not ${stepped.tick}`);
+    check(stepped.state.root === "running", `the root runs after five ticks, not ${stepped.state.root}`);
+    const running = stepped.state.nodes.filter((n) => n.state === "running").length;
+    check(running >= 2, `nodes run after five ticks (${running})`);
+
+    // 3. The demo through the handle: the cafe tree plays until it succeeds.
+    const started = Date.now();
+    const done = await page.evaluate(() =>
+      window.btBuilder.runDemo({ scene: "cafe", tree: "clear_cups", speed: 32, timeoutMs: 240000 }),
+    );
+    summary.cafe = { root: done.root, tick: done.tick, sim_time: done.sim_time, wall_ms: Date.now() - started };
+    console.log(
+      `cafe demo: root ${done.root} at tick ${done.tick} (${done.sim_time.toFixed(1)} s simulated) ` +
+        `in ${summary.cafe.wall_ms} ms; ${done.frames} frames drawn`,
+    );
+    check(done.root === "succeeded", `the cafe tree succeeds, not ${done.root}: ${done.errors.join("; ")}`);
+    check(done.errors.length === 0, `no run errors: ${done.errors.join("; ")}`);
+    await page.waitForTimeout(500);
+    const shot = path.join(args.out, "browser-cafe.png");
+    await page.screenshot({ path: shot });
+    console.log(`screenshot: ${shot}`);
+    check(!(await page.evaluate(() => window.btBuilder.hasPanicked())), "no panic");
+
+    // 4. VLM perception: each visual check renders the head camera through the app's device, reads it
+    //    back without blocking and asks the (stand-in) model; its answers decide the nodes.
+    const vlm = await page.evaluate(async (base) => {
+      const bt = window.btBuilder;
+      bt.loadScene("cafe");
+      bt.handle.setModel(`${base}/v1`, "stub-vlm", "test-key-not-for-saving");
+      bt.handle.setPerception("vlm");
+      bt.setSpeed(32);
+      bt.play();
+      const s = await bt.waitFor((s) => s.finished || s.errors.length > 0, 240000);
+      await new Promise((r) => setTimeout(r, 2500)); // the autosave runs every 2 s
+      return {
+        state: s,
+        session: localStorage.getItem("bt-builder.session") || "",
+        tabKey: sessionStorage.getItem("bt-builder.api-key"),
+      };
+    }, server.url);
+    const calls = server.calls;
+    const visual = vlm.state.chat.filter((e) => e.Visual).map((e) => e.Visual);
+    console.log(
+      `vlm: root ${vlm.state.root} at tick ${vlm.state.tick}; ${calls.length} visual checks asked: ` +
+        calls.map((c) => `"${c.question}" → ${c.answer}`).join(", "),
+    );
+    check(vlm.state.root === "succeeded", `the tree succeeds on the model's answers: ${vlm.state.errors.join("; ")}`);
+    check(calls.length >= 4, `the model was asked each visual check (${calls.length})`);
+    check(visual.length === calls.length, `each answer is in the chat (${visual.length} of ${calls.length})`);
+    for (const c of calls) {
+      const im = c.image;
+      check(im && im.png, `a PNG image with "${c.question}"`);
+      check(im.width === 512 && im.height === 384, `a 512x384 camera image, not ${im.width}x${im.height}`);
+      check(im.distinct_bytes > 32, `the camera image is not blank (${im.distinct_bytes} distinct bytes)`);
+      check(c.authorization === "Bearer test-key-not-for-saving", `the key is sent (${c.authorization})`);
+    }
+    summary.vlm = { checks: calls.length, image: calls[0].image };
+    check(vlm.session.length > 0, "the session is kept in localStorage");
+    check(!vlm.session.includes("test-key-not-for-saving"), "the API key is not in the saved session");
+    check(vlm.tabKey === "test-key-not-for-saving", "the API key is in the tab's sessionStorage");
+    const vlmShot = path.join(args.out, "browser-vlm.png");
+    await page.screenshot({ path: vlmShot });
+    console.log(`screenshot: ${vlmShot}`);
+
+    // 5. A demo link: another scene, autoplay.
+    const link = await openPage(browser, problems, "link");
+    await link.goto(`${server.url}/?scene=coffee&tree=make_coffee&autoplay=1&speed=64&session=0`, {
+      waitUntil: "load",
+    });
+    await firstFrame(link);
+    const linked = await link.evaluate(() => window.btBuilder.waitFor((s) => s.finished, 240000));
+    console.log(`demo link (coffee, autoplay): root ${linked.root} at tick ${linked.tick}`);
+    check(linked.scene === "coffee", `the link opens the coffee scene, not ${linked.scene}`);
+    check(linked.link_problems.length === 0, `the link applies: ${linked.link_problems.join("; ")}`);
+    check(linked.root === "succeeded", `the coffee tree succeeds, not ${linked.root}`);
+    const linkShot = path.join(args.out, "browser-link-coffee.png");
+    await link.screenshot({ path: linkShot });
+    console.log(`screenshot: ${linkShot}`);
+    await link.close();
+    await page.close();
+  } finally {
+    await browser.close();
+  }
+
+  // 6. WebGPU where this Chromium has it (SwiftShader's adapter behind a flag): the same app on it.
+  if (args.webgpu) {
+    // SwiftShader's WebGPU adapter, and Vulkan (SwiftShader) for the canvas: with ANGLE's default GL the
+    // GPU process cannot make the WebGPU canvas's shared image and the device is lost after one frame.
+    browser = await launch(args.chromium, [
+      "--enable-unsafe-webgpu",
+      "--use-webgpu-adapter=swiftshader",
+      "--enable-features=Vulkan",
+      "--use-angle=vulkan",
+      "--use-vulkan=swiftshader",
+    ]);
+    try {
+      const page = await openPage(browser, problems, "webgpu");
+      await page.goto(`${server.url}/?session=0`, { waitUntil: "load" });
+      const s = await firstFrame(page);
+      summary.webgpu = { backend: s.backend, first_frame_ms: Math.round(s.first_frame_ms) };
+      if (s.backend === "webgpu") {
+        const r = await page.evaluate(() => {
+          const bt = window.btBuilder;
+          bt.step(60);
+          return bt.state();
+        });
+        check(r.root === "running" && r.tick === 60, `60 ticks on WebGPU (root ${r.root}, tick ${r.tick})`);
+        await page.waitForTimeout(500);
+        const shot = path.join(args.out, "browser-webgpu.png");
+        await page.screenshot({ path: shot });
+        console.log(`webgpu: first frame ${summary.webgpu.first_frame_ms} ms; 60 ticks stepped; screenshot ${shot}`);
+      } else {
+        console.log(`webgpu: no WebGPU adapter in this Chromium; the app fell back to ${s.backend}`);
+      }
+      await page.close();
+    } finally {
+      await browser.close();
+    }
+  }
+  await server.close();
+
+  fs.writeFileSync(path.join(args.out, "summary.json"), JSON.stringify(summary, null, 2) + "\n");
+  const goals = [
+    [`wasm raw ${MB(raw)} MB < 12 MB`, raw < GOAL_RAW],
+    [`wasm gzip ${MB(gzip)} MB < 4 MB`, gzip < GOAL_GZIP],
+    [`first frame ${summary.first_frame_ms} ms < ${GOAL_FIRST_FRAME_MS} ms`, summary.first_frame_ms < GOAL_FIRST_FRAME_MS],
+  ];
+  for (const [what, ok] of goals) console.log(`goal: ${what}: ${ok ? "met" : "MISSED"}`);
+  if (problems.length) {
+    console.error(`browser test FAILED: ${problems.length} problem(s) in the page:`);
+    for (const p of problems) console.error(`  ${p}`);
+    process.exit(1);
+  }
+  if (raw >= GOAL_RAW || gzip >= GOAL_GZIP) {
+    console.error("browser test FAILED: the .wasm is over its size goal");
+    process.exit(1);
+  }
+  console.log("browser test passed");
+}
+
+main().catch((e) => {
+  console.error(`browser test FAILED: ${e.stack || e}`);
+  process.exit(1);
+});
