@@ -56,3 +56,10 @@ fi
 
 # Unit and integration tests (the benchmarks are built by clippy --all-targets and run with cargo bench).
 cargo test --lib --bins --tests "$@"
+
+# The browser build (wasm/): the release web build, then its test in Debian's headless Chromium (installs
+# the wasm32 target, wasm-bindgen-cli, chromium and playwright-core when missing). BT_SKIP_BROWSER=1 skips it.
+if [ "${BT_SKIP_BROWSER:-0}" != 1 ]; then
+  bash wasm/build.sh
+  bash wasm/test/run.sh
+fi

@@ -1,28 +1,29 @@
 #!/usr/bin/env bash
 # The browser build: a release build of the web entry (wasm/main.rs) for wasm32-unknown-unknown, the
 # JavaScript bindings from wasm-bindgen-cli (pinned to the crate's wasm-bindgen version), an optional size
-# pass with Binaryen's wasm-opt when it is installed, and a static folder to serve with any web server.
+# pass with Binaryen's wasm-opt, and a static folder to serve with any web server.
 #
-#   bash wasm/build.sh [--out DIR] [--no-install] [--no-opt]
+#   bash wasm/build.sh [--out DIR] [--no-install] [--wasm-opt]
 #
 # --out DIR     where the static folder goes (default target/web-dist)
 # --no-install  fail instead of installing the wasm32 target or wasm-bindgen-cli when they are missing
-# --no-opt      skip wasm-opt even when it is installed
+# --wasm-opt    also run Binaryen's wasm-opt -Oz when it is installed (Debian: apt-get install binaryen):
+#               about 5% smaller raw, no smaller gzipped, two to three minutes more; off by default
 #
 # Nothing here downloads prebuilt binaries: the target comes from rustup, wasm-bindgen-cli is compiled
-# from crates.io with cargo, wasm-opt is used only if the system has it (Debian: apt-get install binaryen).
+# from crates.io with cargo, wasm-opt is used only if the system has it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 OUT=target/web-dist
 INSTALL=1
-OPT=1
+OPT=0
 while [ $# -gt 0 ]; do
   case "$1" in
     --out) OUT="$2"; shift 2 ;;
     --no-install) INSTALL=0; shift ;;
-    --no-opt) OPT=0; shift ;;
-    -h|--help) sed -n '2,14p' "$0"; exit 0 ;;
+    --wasm-opt) OPT=1; shift ;;
+    -h|--help) sed -n '2,15p' "$0"; exit 0 ;;
     *) echo "wasm/build.sh: unknown option $1" >&2; exit 2 ;;
   esac
 done
@@ -68,9 +69,9 @@ mkdir -p "$OUT"
 BG="$OUT/bt-builder-web_bg.wasm"
 
 if [ "$OPT" = 1 ] && command -v wasm-opt >/dev/null 2>&1; then
-  echo "== wasm-opt -Os ($(wasm-opt --version))"
+  echo "== wasm-opt -Oz ($(wasm-opt --version))"
   # Rust enables these proposals for wasm32 by default; older Binaryens need them spelled out.
-  if wasm-opt -Os --enable-bulk-memory --enable-mutable-globals --enable-nontrapping-float-to-int \
+  if wasm-opt -Oz --enable-bulk-memory --enable-mutable-globals --enable-nontrapping-float-to-int \
       --enable-sign-ext --enable-reference-types --enable-multivalue "$BG" -o "$BG.opt"; then
     mv "$BG.opt" "$BG"
   else
