@@ -40,6 +40,10 @@ mod web {
     struct Facts {
         /// When `start` was called.
         start_ms: Cell<Option<f64>>,
+        /// When eframe had the graphics device and called the app's constructor.
+        gpu_ready_ms: Cell<Option<f64>>,
+        /// When the app (world, run, document) had been built.
+        app_ready_ms: Cell<Option<f64>>,
         /// When the first frame had been painted (the animation frame after it).
         first_frame_ms: Cell<Option<f64>>,
         /// The graphics backend in use.
@@ -129,6 +133,7 @@ mod web {
                     canvas,
                     options,
                     Box::new(move |cc| {
+                        facts.gpu_ready_ms.set(Some(now_ms()));
                         let backend = match cc.wgpu_render_state.as_ref() {
                             Some(rs) => match rs.adapter.get_info().backend {
                                 wgpu::Backend::BrowserWebGpu => "webgpu".to_string(),
@@ -144,6 +149,7 @@ mod web {
                         }
                         let mut app = BtApp::new(cc, BtApp::start_options_for_query(&query));
                         *facts.link_problems.borrow_mut() = app.apply_query(&query);
+                        facts.app_ready_ms.set(Some(now_ms()));
                         Ok(Box::new(WebApp {
                             app,
                             frames: 0,
@@ -236,7 +242,8 @@ mod web {
             self.with_app(|a| a.set_model(base_url, model, api_key.as_deref().unwrap_or("")))
         }
 
-        /// Types `text` into the chat and sends it (to the model set, or the replay of the offline demo).
+        /// Types `text` into the chat (an empty `text` keeps what is typed) and sends it, to the model set
+        /// or to the replay of the offline demo.
         #[wasm_bindgen(js_name = sendChat)]
         pub fn send_chat(&self, text: &str) -> Result<(), JsValue> {
             let ctx = self
@@ -246,7 +253,9 @@ mod web {
                 .clone()
                 .ok_or_else(|| err("the app is not running"))?;
             self.with_app(|a| {
-                *a.chat_input_mut() = text.to_string();
+                if !text.is_empty() {
+                    *a.chat_input_mut() = text.to_string();
+                }
                 a.send_chat(&ctx);
             })
         }
@@ -258,8 +267,9 @@ mod web {
         }
 
         /// The run's state: `{scene, tree, root, tick, last_tick, sim_time, playing, finished, waiting,
-        /// step, paused_because, errors, status, frames, nodes: [{id, label, state}], backend,
-        /// first_frame_ms, start_ms, link_problems}`.
+        /// step, paused_because, errors, status, frames, nodes: [{id, label, state}], perception, chat,
+        /// backend, start_ms, gpu_ready_ms, app_ready_ms, first_frame_ms, link_problems}` (times in ms
+        /// since the page started loading).
         pub fn state(&self) -> Result<JsValue, JsValue> {
             let summary = self.with_app(|a| serde_json::to_value(a.run_summary()))?;
             let mut v = summary.map_err(err)?;
@@ -270,6 +280,8 @@ mod web {
                     self.facts.first_frame_ms.get().into(),
                 );
                 o.insert("start_ms".into(), self.facts.start_ms.get().into());
+                o.insert("gpu_ready_ms".into(), self.facts.gpu_ready_ms.get().into());
+                o.insert("app_ready_ms".into(), self.facts.app_ready_ms.get().into());
                 o.insert(
                     "link_problems".into(),
                     self.facts.link_problems.borrow().clone().into(),

@@ -222,6 +222,13 @@ async function main() {
     await page.goto(`${server.url}/`, { waitUntil: "load" });
     const s0 = await firstFrame(page);
     summary.first_frame_ms = Math.round(s0.first_frame_ms);
+    summary.startup_ms = {
+      wasm_loaded: Math.round(s0.start_ms),
+      gpu_ready: Math.round(s0.gpu_ready_ms),
+      app_built: Math.round(s0.app_ready_ms),
+      first_frame: Math.round(s0.first_frame_ms),
+    };
+    console.log(`start-up (ms from page load): ${JSON.stringify(summary.startup_ms)}`);
     summary.backend = s0.backend;
     console.log(
       `first frame: ${summary.first_frame_ms} ms from page load (wall clock ${Date.now() - t0} ms); ` +
@@ -302,7 +309,21 @@ async function main() {
     await page.screenshot({ path: vlmShot });
     console.log(`screenshot: ${vlmShot}`);
 
-    // 5. A demo link: another scene, autoplay.
+    // 5. The offline chat demo: the built-in recording answers the typed-in instruction with a tree.
+    const replay = await page.evaluate(async () => {
+      const bt = window.btBuilder;
+      bt.loadScene("cafe");
+      bt.setTreeText("root {\n    wait [100]\n}\n");
+      bt.handle.useReplay();
+      bt.handle.sendChat("");
+      return bt.waitFor((s) => s.chat.some((e) => e.Accepted || e.Error || e.Rejected), 60000);
+    });
+    const outcome = replay.chat.filter((e) => e.Accepted || e.Error || e.Rejected).pop();
+    console.log(`offline chat demo: ${JSON.stringify(outcome).slice(0, 160)}; the tree has ${replay.nodes.length} nodes`);
+    check(outcome.Accepted, `the recorded reply becomes a tree version: ${JSON.stringify(outcome)}`);
+    check(replay.nodes.length > 5, `the replayed tree is loaded (${replay.nodes.length} nodes)`);
+
+    // 6. A demo link: another scene, autoplay.
     const link = await openPage(browser, problems, "link");
     await link.goto(`${server.url}/?scene=coffee&tree=make_coffee&autoplay=1&speed=64&session=0`, {
       waitUntil: "load",
@@ -322,7 +343,7 @@ async function main() {
     await browser.close();
   }
 
-  // 6. WebGPU where this Chromium has it (SwiftShader's adapter behind a flag): the same app on it.
+  // 7. WebGPU where this Chromium has it (SwiftShader's adapter behind a flag): the same app on it.
   if (args.webgpu) {
     // SwiftShader's WebGPU adapter, and Vulkan (SwiftShader) for the canvas: with ANGLE's default GL the
     // GPU process cannot make the WebGPU canvas's shared image and the device is lost after one frame.
