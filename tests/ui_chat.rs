@@ -184,7 +184,7 @@ fn with_vlm_perception_a_visual_check_shows_its_image_and_answer_and_decides_the
 fn push_to_talk_without_a_microphone_says_why() {
     let server = TestServer::start(|_, _| Reply::completion("unused"));
     let mut h = app(&server);
-    h.get_by_label("🎤").click();
+    h.get_by_label("🎤 Talk").click();
     for _ in 0..20 {
         h.step();
     }

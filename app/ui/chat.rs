@@ -247,12 +247,12 @@ fn load_recording(file: &str) -> Result<Recording, String> {
 }
 
 /// In the browser: a built-in recording (e.g. `scenes/cafe/replays/clear_cups.json`) or one opened in the
-/// page (File → Open files…, or dropped).
+/// page (File > Open files…, or dropped).
 #[cfg(target_arch = "wasm32")]
 fn load_recording(file: &str) -> Result<Recording, String> {
     let text = super::web_browser::recording_text(file).ok_or_else(|| {
         format!(
-            "{file}: not a built-in recording and not opened in this page (File → Open files…); built in: {}",
+            "{file}: not a built-in recording and not opened in this page (File > Open files…); built in: {}",
             super::web::BUILTIN_RECORDINGS
                 .iter()
                 .map(|(p, _)| *p)
@@ -418,7 +418,7 @@ impl BtApp {
     /// the input box.
     fn mic_button(&mut self, ui: &mut egui::Ui) {
         let recording = self.chat.ptt.as_ref().is_some_and(|p| p.is_recording());
-        let label = if recording { "⏹ Stop" } else { "🎤" };
+        let label = if recording { "⏹ Stop" } else { "🎤 Talk" };
         let tip = self
             .chat
             .ptt
@@ -466,7 +466,7 @@ impl BtApp {
                 if let (Some(path), Some(rec)) = (picked, self.chat.recording()) {
                     let line = match rec.save(&path) {
                         Ok(()) => Entry::Info(format!(
-                            "Saved {} exchange(s) to {}; replay them with Settings → Replay a recording.",
+                            "Saved {} exchange(s) to {}; replay them with Settings > Replay a recording.",
                             rec.exchanges.len(),
                             path.display()
                         )),
@@ -839,7 +839,7 @@ impl BtApp {
                             ui.image((tex.id(), egui::vec2(192.0, 144.0)));
                         }
                     }
-                    ui.label(egui::RichText::new(format!("→ {answer}: {reason}")).strong());
+                    ui.label(egui::RichText::new(format!("Answer: {answer}, {reason}")).strong());
                 });
             }
         }

@@ -352,7 +352,7 @@ impl BtApp {
             }
             None => {
                 self.status = format!(
-                    "{}: in the browser, open scene files with File → Open files…",
+                    "{}: in the browser, open scene files with File > Open files…",
                     dir.display()
                 )
             }
