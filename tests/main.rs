@@ -25,5 +25,5 @@ mod ui_chat;
 mod ui_graph;
 mod ui_web;
 mod verify;
-mod voice;
 mod vlm_loop;
+mod voice;
