@@ -8,6 +8,8 @@
 pub mod actions;
 pub mod exec;
 pub mod format;
+#[doc(hidden)]
+pub mod fuzzing;
 pub mod model;
 pub mod planner;
 pub mod render;

@@ -7,6 +7,7 @@ mod conformance;
 mod crash;
 mod edit;
 mod exec;
+mod fuzz_corpus;
 mod json_format;
 mod mdsl;
 mod model;

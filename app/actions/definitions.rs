@@ -215,6 +215,8 @@ impl ActionSet {
             )
         })?;
         let mut set = ActionSet::default();
+        // The line of each name's definition, to refuse a second one (in constant time per definition).
+        let mut lines: std::collections::HashMap<String, u32> = std::collections::HashMap::new();
         let mut found = false;
         for (key, kind) in [
             ("Actions", DefKind::Action),
@@ -240,15 +242,13 @@ impl ActionSet {
             })?;
             for e in entries {
                 let def = read_definition(e, kind)?;
-                if let Some(prev) = set.get(&def.name) {
+                if let Some(&first) = lines.get(&def.name) {
                     return Err(err_at(
                         def.pos,
-                        format!(
-                            "'{}' is defined twice (first at line {})",
-                            def.name, prev.pos.line
-                        ),
+                        format!("'{}' is defined twice (first at line {first})", def.name),
                     ));
                 }
+                lines.insert(def.name.clone(), def.pos.line);
                 set.definitions.push(def);
             }
         }

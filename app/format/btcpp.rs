@@ -37,9 +37,9 @@
 //! `Parallel`, scripts, pre/post conditions and the other built-ins without an MDSL counterpart are refused
 //! with their line and column.
 
-use super::{line_col, ParseError};
+use super::{too_deep, LineIndex, ParseError, MAX_DEPTH};
 use crate::tree::{format_number, Arg, Call, Count, Family, Node, NodeId, NodeKind, Span, Tree};
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::fmt;
 
 /// The ID the main (unnamed) root gets in the exported XML, unless a named root already uses it.
@@ -221,6 +221,13 @@ struct Exporter<'t, 'o> {
     opts: &'o ExportOptions<'o>,
     ids: HashMap<NodeId, String>,
     models: Vec<Model>,
+    /// Each model's position in `models`, by leaf name.
+    model_index: HashMap<String, usize>,
+    /// The named roots by name (the first, when a name repeats, as [`Tree::named_root`] finds it).
+    roots: HashMap<&'t str, NodeId>,
+    /// Roots whose subtrees, and the subtrees they branch to, were checked to hold no loop: inside any `all`
+    /// they need no second look.
+    loop_free: std::cell::RefCell<HashSet<NodeId>>,
     out: String,
 }
 
@@ -256,11 +263,20 @@ impl<'t, 'o> Exporter<'t, 'o> {
                 message: "the tree has no main root".into(),
             });
         }
+        let mut roots = HashMap::new();
+        for &r in tree.roots() {
+            if let NodeKind::Root { name: Some(n) } = &tree.node(r).kind {
+                roots.entry(n.as_str()).or_insert(r);
+            }
+        }
         let mut ex = Exporter {
             tree,
             opts,
             ids: HashMap::new(),
             models: Vec::new(),
+            model_index: HashMap::new(),
+            roots,
+            loop_free: Default::default(),
             out: String::new(),
         };
         // Tree IDs: named roots by name, the main root "Main" unless taken.
@@ -272,9 +288,10 @@ impl<'t, 'o> Exporter<'t, 'o> {
                 _ => None,
             })
             .collect();
+        let names: HashSet<&str> = names.into_iter().collect();
         let mut main_id = MAIN_TREE_ID.to_string();
         let mut k = 1;
-        while names.contains(&main_id.as_str()) {
+        while names.contains(main_id.as_str()) {
             main_id = if k == 1 {
                 "MainTree".to_string()
             } else {
@@ -320,7 +337,7 @@ impl<'t, 'o> Exporter<'t, 'o> {
                     ),
                 );
             }
-            let idx = match self.models.iter().position(|m| m.name == call.name) {
+            let idx = match self.model_index.get(call.name.as_str()).copied() {
                 Some(i) => {
                     if self.models[i].condition != condition {
                         return self.fail(
@@ -340,7 +357,8 @@ impl<'t, 'o> Exporter<'t, 'o> {
                                 .into_iter()
                                 .map(|s| s.strip_prefix('@').unwrap_or(&s).to_string())
                                 .collect();
-                            for (i, p) in names.iter().enumerate() {
+                            let mut seen = HashSet::new();
+                            for p in &names {
                                 if !is_port_name(p) {
                                     return self.fail(
                                         id,
@@ -349,7 +367,7 @@ impl<'t, 'o> Exporter<'t, 'o> {
                                         ),
                                     );
                                 }
-                                if names[..i].contains(p) {
+                                if !seen.insert(p.as_str()) {
                                     return self.fail(
                                         id,
                                         format_args!(
@@ -369,6 +387,8 @@ impl<'t, 'o> Exporter<'t, 'o> {
                         ports: ports.unwrap_or_default(),
                         types: Vec::new(),
                     });
+                    self.model_index
+                        .insert(call.name.clone(), self.models.len() - 1);
                     self.models.len() - 1
                 }
             };
@@ -665,7 +685,7 @@ impl<'t, 'o> Exporter<'t, 'o> {
                 return Ok(());
             }
             NodeKind::Branch { reference } => {
-                if tree.named_root(reference).is_none() {
+                if !self.roots.contains_key(reference.as_str()) {
                     return self.fail(
                         id,
                         format_args!(
@@ -674,7 +694,7 @@ impl<'t, 'o> Exporter<'t, 'o> {
                     );
                 }
                 if let Some(all) = inside_all {
-                    self.check_subtree_in_all(reference, all, &mut Vec::new())?;
+                    self.check_subtree_in_all(reference, all)?;
                 }
                 self.indent(depth);
                 self.out.push_str(&format!(
@@ -739,23 +759,20 @@ impl<'t, 'o> Exporter<'t, 'o> {
     }
 
     /// [`Exporter::check_loop_in_all`] for every node of the root `name` and the roots it branches to.
-    fn check_subtree_in_all(
-        &self,
-        name: &str,
-        all: NodeId,
-        seen: &mut Vec<NodeId>,
-    ) -> Result<(), ExportError> {
-        let Some(root) = self.tree.named_root(name) else {
+    ///
+    /// Each root is walked once per export: when the walk finds no loop, no `all` has to walk it again (and
+    /// when it finds one, the export stops).
+    fn check_subtree_in_all(&self, name: &str, all: NodeId) -> Result<(), ExportError> {
+        let Some(&root) = self.roots.get(name) else {
             return Ok(());
         };
-        if seen.contains(&root) {
+        if !self.loop_free.borrow_mut().insert(root) {
             return Ok(());
         }
-        seen.push(root);
         for id in self.tree.preorder(root) {
             self.check_loop_in_all(id, all)?;
             if let NodeKind::Branch { reference } = &self.tree.node(id).kind {
-                self.check_subtree_in_all(reference, all, seen)?;
+                self.check_subtree_in_all(reference, all)?;
             }
         }
         Ok(())
@@ -778,11 +795,7 @@ impl<'t, 'o> Exporter<'t, 'o> {
     }
 
     fn leaf(&self, id: NodeId, call: &Call) -> Result<String, ExportError> {
-        let m = self
-            .models
-            .iter()
-            .find(|m| m.name == call.name)
-            .expect("collected");
+        let m = &self.models[self.model_index[call.name.as_str()]];
         let mut s = format!("<{}", call.name);
         if self.opts.instance_names {
             s.push_str(&format!(" name=\"{}\"", instance_name(id)));
@@ -870,6 +883,10 @@ struct ModelEntry {
     tag: String,
     /// Input ports in order: name, declared type, default value.
     ports: Vec<(String, Option<String>, Option<String>)>,
+    /// Each port's position in `ports` (the first, when a name repeats).
+    index: HashMap<String, usize>,
+    /// The last port with a default value: every leaf gets the arguments up to it.
+    last_default: Option<usize>,
 }
 
 /// Reads BehaviorTree.CPP v4 XML into a tree: the main tree (`main_tree_to_execute`, or the only one) becomes
@@ -887,66 +904,115 @@ pub fn import(text: &str) -> Result<Tree, ParseError> {
         ParseError::new(p.row, p.col, format!("malformed XML: {msg}"))
     })?;
     let mut im = Importer {
-        text,
+        lines: LineIndex::new(text),
         tree: Tree::new(),
         models: HashMap::new(),
         main: String::new(),
         tree_ids: Vec::new(),
+        tree_id_set: HashSet::new(),
+        depth: 1,
+        args_left: text.len(),
     };
     im.document(&doc)?;
     check_loops_in_all(&im.tree)?;
+    if let Some(id) = too_deep(&im.tree) {
+        let at = im.tree.node(id).span.unwrap_or_default();
+        return Err(ParseError::new(
+            at.line.max(1),
+            at.col.max(1),
+            format!(
+                "the tree nests deeper than {MAX_DEPTH} levels through the trees this <SubTree> reaches"
+            ),
+        ));
+    }
     Ok(im.tree)
 }
 
 /// Refuses a `Repeat` / `RetryUntilSuccessful` below a `ParallelAll` (also through SubTrees): BT.CPP loops
 /// within one tick, an MDSL loop makes one iteration per step, so the other children of the `all` would be
 /// called in a different order. The export refuses the same trees.
+///
+/// Linear in the tree: which roots reach a loop (through their SubTrees) is worked out once, then which node
+/// has a loop below it, so an `all` never walks the subtrees below it again.
 fn check_loops_in_all(tree: &Tree) -> Result<(), ParseError> {
-    fn walk(
-        tree: &Tree,
-        id: NodeId,
-        all: NodeId,
-        seen: &mut Vec<NodeId>,
-    ) -> Result<(), ParseError> {
-        let n = tree.node(id);
-        let (tag, count) = match &n.kind {
-            NodeKind::Repeat { iterations } => (Some("Repeat"), *iterations),
-            NodeKind::Retry { attempts } => (Some("RetryUntilSuccessful"), *attempts),
-            _ => (None, Count::Exactly(0)),
-        };
-        if let (Some(tag), false) = (tag, count == Count::Exactly(0)) {
-            let at = n.span.unwrap_or_default();
-            let a = tree.node(all).span.unwrap_or_default();
-            return Err(ParseError::new(
-                at.line.max(1),
-                at.col.max(1),
-                format!(
-                    "<{tag}> inside the <ParallelAll> at line {}, col {} has no MDSL equivalent: BT.CPP makes all \
-                     its iterations within one tick where MDSL makes one per step, so the other children of the \
-                     ParallelAll would be called in a different order",
-                    a.line, a.col
-                ),
-            ));
-        }
-        if let NodeKind::Branch { reference } = &n.kind {
-            if let Some(r) = tree.named_root(reference) {
-                if !seen.contains(&r) {
-                    seen.push(r);
-                    walk(tree, r, all, seen)?;
-                }
-            }
-        }
-        for &c in &n.children {
-            walk(tree, c, all, seen)?;
-        }
-        Ok(())
+    let order = tree.all_preorder();
+    if !order
+        .iter()
+        .any(|&id| matches!(tree.node(id).kind, NodeKind::All))
+    {
+        return Ok(());
     }
-    for id in tree.all_preorder() {
-        if matches!(tree.node(id).kind, NodeKind::All) {
-            for &c in tree.children(id) {
-                walk(tree, c, id, &mut Vec::new())?;
+    let loop_tag = |id: NodeId| match &tree.node(id).kind {
+        NodeKind::Repeat { iterations: c } if *c != Count::Exactly(0) => Some("Repeat"),
+        NodeKind::Retry { attempts: c } if *c != Count::Exactly(0) => Some("RetryUntilSuccessful"),
+        _ => None,
+    };
+    let mut roots: HashMap<&str, NodeId> = HashMap::new();
+    for &r in tree.roots() {
+        if let NodeKind::Root { name: Some(n) } = &tree.node(r).kind {
+            roots.entry(n.as_str()).or_insert(r);
+        }
+    }
+    let target = |id: NodeId| match &tree.node(id).kind {
+        NodeKind::Branch { reference } => roots.get(reference.as_str()).copied(),
+        _ => None,
+    };
+    // The first loop of each root's own subtree (not through SubTrees).
+    let mut reach: HashMap<NodeId, NodeId> = HashMap::new();
+    // The roots whose subtrees branch to each root.
+    let mut callers: HashMap<NodeId, Vec<NodeId>> = HashMap::new();
+    for &r in tree.roots() {
+        for id in tree.preorder(r) {
+            if loop_tag(id).is_some() {
+                reach.entry(r).or_insert(id);
+            }
+            if let Some(t) = target(id) {
+                callers.entry(t).or_default().push(r);
             }
         }
+    }
+    // A root reaches a loop when its own subtree has one or it branches to a root that reaches one.
+    let mut queue: Vec<NodeId> = reach.keys().copied().collect();
+    while let Some(t) = queue.pop() {
+        let found = reach[&t];
+        for &c in callers.get(&t).map(Vec::as_slice).unwrap_or(&[]) {
+            if let std::collections::hash_map::Entry::Vacant(e) = reach.entry(c) {
+                e.insert(found);
+                queue.push(c);
+            }
+        }
+    }
+    // The first loop below each node (itself included), in pre-order, through SubTrees.
+    let mut below: Vec<Option<NodeId>> = vec![None; tree.id_bound()];
+    for &id in order.iter().rev() {
+        below[id.0 as usize] = if loop_tag(id).is_some() {
+            Some(id)
+        } else if let Some(t) = target(id) {
+            reach.get(&t).copied()
+        } else {
+            tree.children(id).iter().find_map(|c| below[c.0 as usize])
+        };
+    }
+    for &all in &order {
+        if !matches!(tree.node(all).kind, NodeKind::All) {
+            continue;
+        }
+        let Some(l) = tree.children(all).iter().find_map(|c| below[c.0 as usize]) else {
+            continue;
+        };
+        let tag = loop_tag(l).expect("a loop");
+        let at = tree.node(l).span.unwrap_or_default();
+        let a = tree.node(all).span.unwrap_or_default();
+        return Err(ParseError::new(
+            at.line.max(1),
+            at.col.max(1),
+            format!(
+                "<{tag}> inside the <ParallelAll> at line {}, col {} has no MDSL equivalent: BT.CPP makes all \
+                 its iterations within one tick where MDSL makes one per step, so the other children of the \
+                 ParallelAll would be called in a different order",
+                a.line, a.col
+            ),
+        ));
     }
     Ok(())
 }
@@ -954,11 +1020,20 @@ fn check_loops_in_all(tree: &Tree) -> Result<(), ParseError> {
 type XNode<'a, 'i> = roxmltree::Node<'a, 'i>;
 
 struct Importer<'t> {
-    text: &'t str,
+    /// Line and column lookups in the text.
+    lines: LineIndex<'t>,
     tree: Tree,
     models: HashMap<String, ModelEntry>,
     main: String,
     tree_ids: Vec<String>,
+    /// The same IDs, for lookups.
+    tree_id_set: HashSet<String>,
+    /// The depth of the node being read (its `<BehaviorTree>` is at 1).
+    depth: usize,
+    /// How many more leaf arguments the document may give: model defaults fill in arguments the text does not
+    /// spell out, and without a bound a few ports with defaults on many leaves would make a tree far larger
+    /// than its text. No document that writes its arguments out comes near this (one per byte).
+    args_left: usize,
 }
 
 fn elements<'a, 'i>(n: XNode<'a, 'i>) -> impl Iterator<Item = XNode<'a, 'i>> {
@@ -967,7 +1042,7 @@ fn elements<'a, 'i>(n: XNode<'a, 'i>) -> impl Iterator<Item = XNode<'a, 'i>> {
 
 impl<'t> Importer<'t> {
     fn pos(&self, offset: usize) -> (u32, u32) {
-        line_col(self.text, offset)
+        self.lines.line_col(offset)
     }
 
     fn err(&self, n: XNode<'_, '_>, msg: impl Into<String>) -> ParseError {
@@ -1056,7 +1131,7 @@ impl<'t> Importer<'t> {
                     ))
                 }
             };
-            if self.tree_ids.contains(&id) {
+            if !self.tree_id_set.insert(id.clone()) {
                 return Err(self.err_attr(
                     *t,
                     "ID",
@@ -1067,7 +1142,7 @@ impl<'t> Importer<'t> {
         }
         self.main = match root.attribute("main_tree_to_execute") {
             Some(m) => {
-                if !self.tree_ids.iter().any(|id| id == m) {
+                if !self.tree_id_set.contains(m) {
                     return Err(self.err_attr(
                         root,
                         "main_tree_to_execute",
@@ -1155,8 +1230,20 @@ impl<'t> Importer<'t> {
                     _ => {}
                 }
             }
-            self.models
-                .insert(id.to_string(), ModelEntry { tag, ports });
+            let mut index = HashMap::new();
+            for (i, (p, _, _)) in ports.iter().enumerate() {
+                index.entry(p.clone()).or_insert(i);
+            }
+            let last_default = ports.iter().rposition(|(_, _, d)| d.is_some());
+            self.models.insert(
+                id.to_string(),
+                ModelEntry {
+                    tag,
+                    ports,
+                    index,
+                    last_default,
+                },
+            );
         }
         Ok(())
     }
@@ -1240,6 +1327,20 @@ impl<'t> Importer<'t> {
     }
 
     fn node(&mut self, el: XNode<'_, '_>) -> Result<NodeId, ParseError> {
+        self.depth += 1;
+        let r = if self.depth > MAX_DEPTH {
+            Err(self.err(
+                el,
+                format!("nodes nested deeper than {MAX_DEPTH} levels are not supported"),
+            ))
+        } else {
+            self.element(el)
+        };
+        self.depth -= 1;
+        r
+    }
+
+    fn element(&mut self, el: XNode<'_, '_>) -> Result<NodeId, ParseError> {
         self.check_attributes(el)?;
         let tag = el.tag_name().name();
         let mut node = Node::new(NodeKind::Sequence);
@@ -1341,7 +1442,7 @@ impl<'t> Importer<'t> {
                         format!("<SubTree ID=\"{r}\"> refers to the main tree, which an MDSL branch cannot reach"),
                     ));
                 }
-                if !self.tree_ids.iter().any(|t| t == r) {
+                if !self.tree_id_set.contains(r) {
                     return Err(self.err_attr(
                         el,
                         "ID",
@@ -1450,7 +1551,7 @@ impl<'t> Importer<'t> {
     }
 
     /// The call of a custom leaf `<ID port=".."/>`: arguments by the model's port order when declared.
-    fn leaf_call(&self, el: XNode<'_, '_>, id: &str) -> Result<Call, ParseError> {
+    fn leaf_call(&mut self, el: XNode<'_, '_>, id: &str) -> Result<Call, ParseError> {
         if !is_mdsl_identifier(id) {
             return Err(self.err(
                 el,
@@ -1462,23 +1563,47 @@ impl<'t> Importer<'t> {
         let mut args = Vec::new();
         match model {
             Some(m) => {
+                let mut end = m.last_default.map_or(0, |i| i + 1);
                 for a in el.attributes() {
-                    if !skip(a.name()) && !m.ports.iter().any(|(p, _, _)| p == a.name()) {
-                        let (l, c) = self.pos(a.range().start);
-                        return Err(ParseError::new(
-                            l,
-                            c,
-                            format!(
-                                "<{}>: the port '{}' is not declared for '{id}' in the <TreeNodesModel>",
-                                el.tag_name().name(),
-                                a.name()
-                            ),
-                        ));
+                    if skip(a.name()) {
+                        continue;
+                    }
+                    match m.index.get(a.name()) {
+                        Some(&i) => end = end.max(i + 1),
+                        None => {
+                            let (l, c) = self.pos(a.range().start);
+                            return Err(ParseError::new(
+                                l,
+                                c,
+                                format!(
+                                    "<{}>: the port '{}' is not declared for '{id}' in the <TreeNodesModel>",
+                                    el.tag_name().name(),
+                                    a.name()
+                                ),
+                            ));
+                        }
                     }
                 }
+                if end > self.args_left {
+                    return Err(self.err(
+                        el,
+                        format!(
+                            "<{}>: the <TreeNodesModel> defaults would give the tree's leaves more arguments than the document has characters",
+                            el.tag_name().name()
+                        ),
+                    ));
+                }
+                self.args_left -= end;
+                // The element's own (unqualified) attributes, as `el.attribute(name)` finds them.
+                let given: HashMap<&str, &str> = el
+                    .attributes()
+                    .filter(|a| a.namespace().is_none())
+                    .map(|a| (a.name(), a.value()))
+                    .collect();
+                // Ports after `end` have no value: leaving them out changes nothing.
                 let mut missing: Option<&str> = None;
-                for (p, ty, default) in &m.ports {
-                    let value = el.attribute(p.as_str()).or(default.as_deref());
+                for (p, ty, default) in &m.ports[..end] {
+                    let value = given.get(p.as_str()).copied().or(default.as_deref());
                     match value {
                         Some(v) => {
                             if let Some(gap) = missing {

@@ -16,9 +16,10 @@
 //! properties, attributes, then `child` / `children`), always with `args` on calls and `succeedOnAbort` on
 //! guards, so `mdsl -> json -> mdsl` gives the same tree.
 
-use super::{line_col, ParseError};
+use super::{too_deep, LineIndex, ParseError, MAX_DEPTH};
 use crate::tree::{Arg, Attributes, Call, Count, Guard, Node, NodeId, NodeKind, Span, Tree};
 use serde_json::{Map, Value};
+use std::collections::{HashMap, HashSet};
 
 /// Reads a Mistreevous JSON definition (one root object or an array of roots) into a tree.
 ///
@@ -27,7 +28,7 @@ pub fn import(text: &str) -> Result<Tree, ParseError> {
     let value: Value = serde_json::from_str(text).map_err(|e| json_error(text, &e))?;
     let spans = spans::scan(text);
     let mut b = Builder {
-        text,
+        lines: LineIndex::new(text),
         tree: Tree::new(),
         roots: Vec::new(),
     };
@@ -235,7 +236,8 @@ struct RootInfo {
 }
 
 struct Builder<'t> {
-    text: &'t str,
+    /// Line and column lookups in the text.
+    lines: LineIndex<'t>,
     tree: Tree,
     roots: Vec<RootInfo>,
 }
@@ -243,7 +245,7 @@ struct Builder<'t> {
 impl<'t> Builder<'t> {
     fn span_of(&self, s: Option<&spans::SpanNode>) -> Option<Span> {
         s.map(|s| {
-            let (line, col) = line_col(self.text, s.start);
+            let (line, col) = self.lines.line_col(s.start);
             Span {
                 line,
                 col,
@@ -254,7 +256,7 @@ impl<'t> Builder<'t> {
     }
 
     fn error(&self, s: Option<&spans::SpanNode>, path: &str, msg: &str) -> ParseError {
-        let (line, col) = s.map(|s| line_col(self.text, s.start)).unwrap_or((1, 1));
+        let (line, col) = s.map(|s| self.lines.line_col(s.start)).unwrap_or((1, 1));
         ParseError::new(line, col, format!("{path}: {msg}"))
     }
 
@@ -289,6 +291,13 @@ impl<'t> Builder<'t> {
                     "node definition is not an object or 'type' property is not a non-empty string",
                 )),
             };
+        if depth >= MAX_DEPTH {
+            return Err(self.error(
+                s,
+                path,
+                &format!("nodes nested deeper than {MAX_DEPTH} levels are not supported"),
+            ));
+        }
         if depth == 0 && ty != "root" {
             return Err(self.error(
                 s,
@@ -706,69 +715,90 @@ impl<'t> Builder<'t> {
                     .into(),
             ));
         }
-        let mut seen: Vec<&str> = Vec::new();
+        let mut seen: HashSet<&str> = HashSet::new();
         for r in &self.roots {
             if let Some(id) = &r.id {
-                if seen.contains(&id.as_str()) {
+                if !seen.insert(id.as_str()) {
                     return Err(self.error_at(
                         r.id_span.or(r.span),
                         format!("multiple root nodes found with duplicate 'id' property value of '{id}'"),
                     ));
                 }
-                seen.push(id);
             }
         }
         // Follow branch references from the main root, as Mistreevous' BehaviourTree does when it builds the
         // tree: every reference it reaches must name a root of this definition, without cycles.
-        let main = mains[0];
-        let mut path: Vec<Option<&str>> = Vec::new();
-        self.follow(main, &mut path, None)
+        let main = self
+            .roots
+            .iter()
+            .position(|r| r.id.is_none())
+            .expect("one main root");
+        self.follow(main)?;
+        match too_deep(&self.tree) {
+            Some(id) => Err(self.error_at(
+                self.tree.node(id).span,
+                format!(
+                    "the tree nests deeper than {MAX_DEPTH} levels through the subtrees this branch reaches"
+                ),
+            )),
+            None => Ok(()),
+        }
     }
 
-    fn follow<'a>(
-        &'a self,
-        root: &'a RootInfo,
-        path: &mut Vec<Option<&'a str>>,
-        via: Option<Span>,
-    ) -> Result<(), ParseError> {
-        let me = root.id.as_deref();
-        if path.contains(&me) {
-            let names: Vec<&str> = path
-                .iter()
-                .chain(std::iter::once(&me))
-                .flatten()
-                .copied()
-                .collect();
-            return Err(self.error_at(
-                via.or(root.span),
-                format!(
-                    "circular dependency found in branch node references: {}",
-                    names.join(" => ")
-                ),
-            ));
-        }
-        path.push(me);
-        for (r, at) in &root.refs {
-            match self
-                .roots
-                .iter()
-                .find(|x| x.id.as_deref() == Some(r.as_str()))
-            {
-                Some(sub) => self.follow(sub, path, *at)?,
-                None => {
-                    let msg = match me {
-                        Some(n) => format!(
-                            "subtree '{n}' has branch node that references root node '{r}' which has not been defined"
-                        ),
-                        None => format!(
-                            "primary tree has branch node that references root node '{r}' which has not been defined"
-                        ),
-                    };
-                    return Err(self.error_at(*at, msg));
-                }
+    /// Follows the references depth first from the root `main` (an index into `roots`) and reports the first
+    /// one to an undefined root or back into the current path. Iterative, and each root is followed once: one
+    /// whose references were all followed without an error reaches no cycle and no undefined root.
+    fn follow(&self, main: usize) -> Result<(), ParseError> {
+        let mut by_id: HashMap<&str, usize> = HashMap::new();
+        for (i, r) in self.roots.iter().enumerate() {
+            if let Some(id) = &r.id {
+                by_id.entry(id.as_str()).or_insert(i);
             }
         }
-        path.pop();
+        let mut done: HashSet<usize> = HashSet::new();
+        let mut on_path: HashSet<usize> = HashSet::from([main]);
+        let mut stack: Vec<(usize, usize)> = vec![(main, 0)];
+        while let Some((root, i)) = stack.last_mut() {
+            let root = *root;
+            let Some((r, at)) = self.roots[root].refs.get(*i) else {
+                done.insert(root);
+                on_path.remove(&root);
+                stack.pop();
+                continue;
+            };
+            *i += 1;
+            let Some(&sub) = by_id.get(r.as_str()) else {
+                let msg = match self.roots[root].id.as_deref() {
+                    Some(n) => format!(
+                        "subtree '{n}' has branch node that references root node '{r}' which has not been defined"
+                    ),
+                    None => format!(
+                        "primary tree has branch node that references root node '{r}' which has not been defined"
+                    ),
+                };
+                return Err(self.error_at(*at, msg));
+            };
+            if on_path.contains(&sub) {
+                let names: Vec<&str> = stack
+                    .iter()
+                    .map(|&(k, _)| k)
+                    .chain(std::iter::once(sub))
+                    .filter_map(|k| self.roots[k].id.as_deref())
+                    .collect();
+                return Err(self.error_at(
+                    at.or(self.roots[sub].span),
+                    format!(
+                        "circular dependency found in branch node references: {}",
+                        names.join(" => ")
+                    ),
+                ));
+            }
+            if done.contains(&sub) {
+                continue;
+            }
+            on_path.insert(sub);
+            stack.push((sub, 0));
+        }
         Ok(())
     }
 }

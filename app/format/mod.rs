@@ -4,7 +4,15 @@ pub mod btcpp;
 pub mod json;
 pub mod mdsl;
 
+use crate::tree::{NodeId, NodeKind, Tree};
+use std::collections::HashMap;
 use std::fmt;
+
+/// The deepest nesting of nodes the readers accept: a root is at depth 1, and a branch counts as deep as the
+/// deepest node of the subtree it reaches (so no path through the tree, following branches, is longer).
+/// Everything downstream (printers, exporters, the executor and the verifier) walks trees recursively; this
+/// bound keeps them within any thread's stack, whatever the input.
+pub const MAX_DEPTH: usize = 128;
 
 /// A parse error with the 1-based line and column where it was found.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -53,6 +61,139 @@ pub fn line_col(text: &str, offset: usize) -> (u32, u32) {
         }
     }
     (line, col)
+}
+
+/// Line and column lookups for many offsets of one text, each in time logarithmic in the number of lines
+/// (plus a short scan), so that readers can give every node a position without rescanning the text.
+pub(crate) struct LineIndex<'a> {
+    text: &'a str,
+    /// The byte offset of every line's start.
+    starts: Vec<usize>,
+    /// The number of characters that start before each block of [`LineIndex::BLOCK`] bytes.
+    chars_before: Vec<u32>,
+}
+
+impl<'a> LineIndex<'a> {
+    const BLOCK: usize = 64;
+
+    /// Indexes `text` (one pass).
+    pub(crate) fn new(text: &'a str) -> Self {
+        let bytes = text.as_bytes();
+        let mut starts = vec![0];
+        let mut chars_before = Vec::with_capacity(bytes.len() / Self::BLOCK + 1);
+        let mut chars = 0u32;
+        for (i, &b) in bytes.iter().enumerate() {
+            if i % Self::BLOCK == 0 {
+                chars_before.push(chars);
+            }
+            if b & 0xC0 != 0x80 {
+                chars += 1;
+            }
+            if b == b'\n' {
+                starts.push(i + 1);
+            }
+        }
+        if bytes.len() % Self::BLOCK == 0 {
+            // The block that starts at the end of the text (where an offset may point).
+            chars_before.push(chars);
+        }
+        LineIndex {
+            text,
+            starts,
+            chars_before,
+        }
+    }
+
+    /// The indexed text.
+    pub(crate) fn text(&self) -> &'a str {
+        self.text
+    }
+
+    /// The number of characters that start before byte `offset`.
+    fn chars_to(&self, offset: usize) -> u32 {
+        let block = offset / Self::BLOCK;
+        let Some(&before) = self.chars_before.get(block) else {
+            return 0;
+        };
+        before
+            + self.text.as_bytes()[block * Self::BLOCK..offset]
+                .iter()
+                .filter(|&&b| b & 0xC0 != 0x80)
+                .count() as u32
+    }
+
+    /// [`line_col`] of `offset`.
+    pub(crate) fn line_col(&self, offset: usize) -> (u32, u32) {
+        let offset = offset.min(self.text.len());
+        let line = self.starts.partition_point(|&s| s <= offset) - 1;
+        let col = 1 + self.chars_to(offset) - self.chars_to(self.starts[line]);
+        (line as u32 + 1, col)
+    }
+}
+
+/// The first node, in pre-order from the main root, whose depth counted through branches (see [`MAX_DEPTH`])
+/// exceeds [`MAX_DEPTH`]: the node itself, or the branch whose subtree is too deep. Linear in the size of
+/// the tree (each root's subtree is measured once); references that form a cycle count as not deeper.
+pub(crate) fn too_deep(tree: &Tree) -> Option<NodeId> {
+    let main = tree.main_root()?;
+    let mut roots: HashMap<&str, NodeId> = HashMap::new();
+    for &r in tree.roots() {
+        if let NodeKind::Root { name: Some(n) } = &tree.node(r).kind {
+            roots.entry(n.as_str()).or_insert(r);
+        }
+    }
+    let target = |id: NodeId| match &tree.node(id).kind {
+        NodeKind::Branch { reference } => roots.get(reference.as_str()).copied(),
+        _ => None,
+    };
+    // The nodes of a root's own subtree with their depths below it (the root at 1), in pre-order.
+    let nodes = |root: NodeId| {
+        let mut out = Vec::new();
+        let mut stack = vec![(root, 1usize)];
+        while let Some((n, d)) = stack.pop() {
+            out.push((n, d));
+            for &c in tree.children(n).iter().rev() {
+                stack.push((c, d + 1));
+            }
+        }
+        out
+    };
+    let refs = |root: NodeId| -> Vec<NodeId> {
+        nodes(root)
+            .into_iter()
+            .filter_map(|(n, _)| target(n))
+            .collect()
+    };
+    // Heights of the roots the main root reaches, by an iterative post-order over the reference graph:
+    // absent is not yet visited, `None` is being measured (a reference back to it is a cycle: not deeper).
+    let mut height: HashMap<NodeId, Option<usize>> = HashMap::new();
+    height.insert(main, None);
+    let mut stack: Vec<(NodeId, Vec<NodeId>, usize)> = vec![(main, refs(main), 0)];
+    while let Some((root, next, i)) = stack.last_mut() {
+        if let Some(&t) = next.get(*i) {
+            *i += 1;
+            if !height.contains_key(&t) {
+                height.insert(t, None);
+                stack.push((t, refs(t), 0));
+            }
+            continue;
+        }
+        let root = *root;
+        let h = nodes(root)
+            .into_iter()
+            .map(|(n, d)| d + target(n).and_then(|t| height[&t]).unwrap_or(0))
+            .max()
+            .unwrap_or(0);
+        height.insert(root, Some(h));
+        stack.pop();
+    }
+    if height[&main].unwrap_or(0) <= MAX_DEPTH {
+        return None;
+    }
+    nodes(main).into_iter().find_map(|(n, d)| {
+        let below = target(n).and_then(|t| height[&t]).unwrap_or(0);
+        (d + below > MAX_DEPTH).then_some(n)
+    })
 }
 
 /// The tree formats this program reads and writes.

@@ -30,3 +30,30 @@ pub use types::{
     ModelError, Part, Role, DEFAULT_AZURE_API_VERSION, DEFAULT_BASE_URL, DEFAULT_MODEL,
 };
 pub use wire::{error_message, message_json, parse_completion, request_json};
+
+/// Reads a streamed reply that arrived in `chunks`, as the client does (SSE events, then each event's
+/// JSON), for the fuzz targets; not part of the public API.
+#[doc(hidden)]
+pub fn fuzz_stream(chunks: &[&[u8]]) -> Result<ChatReply, ModelError> {
+    let mut decoder = sse::SseDecoder::new();
+    let mut state = wire::StreamState::default();
+    let mut events = Vec::new();
+    let mut on_delta = |_: String| {};
+    for chunk in chunks {
+        decoder.feed(chunk, &mut events)?;
+        for e in events.drain(..) {
+            state.event(&e, &mut on_delta)?;
+        }
+        if state.done {
+            return state.finish("fallback-model");
+        }
+    }
+    let tail = decoder.finish(&mut events)?;
+    for e in events.drain(..) {
+        state.event(&e, &mut on_delta)?;
+    }
+    if let Some(t) = tail {
+        let _ = state.event(&t, &mut on_delta);
+    }
+    state.finish("fallback-model")
+}

@@ -7,6 +7,7 @@
 //! keyword to the next `,` or `}` outside brackets). Every value keeps its byte offset in the text.
 
 use crate::format::mdsl::{ATTRIBUTE_KEYWORDS, NODE_KEYWORDS};
+use crate::format::LineIndex;
 
 /// A value read from the text.
 #[derive(Debug, Clone, PartialEq)]
@@ -68,6 +69,8 @@ const MAX_DEPTH: usize = 64;
 pub(crate) struct Reader<'a> {
     /// The whole text (positions are reported in it).
     text: &'a str,
+    /// Line and column lookups in it: a reply may hold many broken candidates, each error naming a place.
+    lines: &'a LineIndex<'a>,
     /// Where reading must stop (end of a fenced block).
     end: usize,
     pos: usize,
@@ -75,11 +78,13 @@ pub(crate) struct Reader<'a> {
 }
 
 impl<'a> Reader<'a> {
-    /// A reader of `text[start..end]`, reporting offsets in the whole of `text`.
-    pub(crate) fn new(text: &'a str, start: usize, end: usize) -> Reader<'a> {
+    /// A reader of `text[start..end]` (the text `lines` indexes), reporting offsets in the whole of it.
+    pub(crate) fn new(lines: &'a LineIndex<'a>, start: usize, end: usize) -> Reader<'a> {
+        let text = lines.text();
         let end = end.min(text.len());
         Reader {
             text,
+            lines,
             end,
             pos: start.min(end),
             depth: 0,
@@ -93,7 +98,7 @@ impl<'a> Reader<'a> {
 
     /// Where `offset` is, as `line:col` (1-based, columns in characters).
     pub(crate) fn at(&self, offset: usize) -> String {
-        let (l, c) = crate::format::line_col(self.text, offset);
+        let (l, c) = self.lines.line_col(offset);
         format!("{l}:{c}")
     }
 

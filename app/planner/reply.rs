@@ -12,6 +12,7 @@
 
 use super::literal::{Lit, LitError, Reader, Spanned};
 use crate::format::line_col;
+use crate::format::LineIndex;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
@@ -128,16 +129,17 @@ struct Failure {
 
 /// Tries the `{` of `text[start..end]` in order until one reads as a dictionary holding a key.
 fn search(
-    text: &str,
+    lines: &LineIndex<'_>,
     start: usize,
     end: usize,
     failures: &mut Vec<Failure>,
     others: &mut Vec<usize>,
 ) -> Option<(Vec<(Spanned, Spanned)>, usize)> {
+    let text = lines.text();
     let mut from = start;
     for _ in 0..MAX_ATTEMPTS {
         let i = from + text[from..end].find('{')?;
-        let mut r = Reader::new(text, i, end);
+        let mut r = Reader::new(lines, i, end);
         match r.value() {
             Ok(v) => {
                 if let Some((entries, at)) = find_plan_dict(&v, 2) {
@@ -162,7 +164,8 @@ fn search(
 
 /// The keys written as assignments or labels at the start of lines, without a dictionary around them
 /// (`MAIN_SEQUENCE = '''...'''`, `"ULTIMATE_GOAL": "..."`): the entries when all three are there.
-fn assignments(text: &str) -> Option<(Vec<(Spanned, Spanned)>, usize)> {
+fn assignments(lines: &LineIndex<'_>) -> Option<(Vec<(Spanned, Spanned)>, usize)> {
+    let text = lines.text();
     let lower = text.to_ascii_lowercase();
     let mut entries = Vec::new();
     let mut first = text.len();
@@ -170,11 +173,15 @@ fn assignments(text: &str) -> Option<(Vec<(Spanned, Spanned)>, usize)> {
         let k = key.to_ascii_lowercase();
         let mut from = 0;
         let mut found = None;
+        let mut attempts = 0;
         while let Some(i) = lower[from..].find(&k).map(|i| i + from) {
             from = i + k.len();
-            let line_start = lower[..i].rfind('\n').map(|n| n + 1).unwrap_or(0);
-            let lead_ok = text[line_start..i]
+            // Only white space and quote or list marks between the start of the line and the key (looked at
+            // backwards from the key, so the scan stops at the first other character, near the key).
+            let lead_ok = text[..i]
                 .chars()
+                .rev()
+                .take_while(|&c| c != '\n')
                 .all(|c| c.is_whitespace() || matches!(c, '"' | '\'' | '*' | '-' | '`'));
             if !lead_ok {
                 continue;
@@ -186,7 +193,12 @@ fn assignments(text: &str) -> Option<(Vec<(Spanned, Spanned)>, usize)> {
             if !matches!(after[skip..].chars().next(), Some('=') | Some(':')) {
                 continue;
             }
-            let mut r = Reader::new(text, from + skip + 1, text.len());
+            // Each try may read to the end of the text: as many as for dictionaries, no more.
+            attempts += 1;
+            if attempts > MAX_ATTEMPTS {
+                break;
+            }
+            let mut r = Reader::new(lines, from + skip + 1, text.len());
             if let Ok(v) = r.value() {
                 let key_lit = Spanned {
                     lit: Lit::Str(key.to_string()),
@@ -223,17 +235,18 @@ pub fn parse_reply(text: &str) -> Result<PlanReply, ReplyError> {
     let mut failures = Vec::new();
     let mut others = Vec::new();
     let mut found = None;
+    let lines = LineIndex::new(text);
     for (s, e) in fences(text) {
-        found = search(text, s, e, &mut failures, &mut others);
+        found = search(&lines, s, e, &mut failures, &mut others);
         if found.is_some() {
             break;
         }
     }
     if found.is_none() {
-        found = search(text, 0, text.len(), &mut failures, &mut others);
+        found = search(&lines, 0, text.len(), &mut failures, &mut others);
     }
     if found.is_none() {
-        found = assignments(text);
+        found = assignments(&lines);
     }
     let Some((entries, dict_at)) = found else {
         if let Some(f) = failures.iter().find(|f| f.about_plan).or(failures.first()) {

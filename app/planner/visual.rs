@@ -7,6 +7,7 @@
 //! `Answer: no`), the rest being the reason.
 
 use super::literal::{Lit, Reader};
+use crate::format::LineIndex;
 use serde::{Deserialize, Serialize};
 
 /// The answer to a visual check.
@@ -113,6 +114,7 @@ pub fn parse_visual_answer(reply: &str) -> Result<VisualAnswer, String> {
     if text.is_empty() {
         return Err("the visual check's reply is empty".into());
     }
+    let lines = LineIndex::new(text);
     let mut from = 0;
     let mut tries = 0;
     while let Some(i) = text[from..].find('{').map(|i| i + from) {
@@ -120,7 +122,7 @@ pub fn parse_visual_answer(reply: &str) -> Result<VisualAnswer, String> {
         if tries > 16 {
             break;
         }
-        let mut r = Reader::new(text, i, text.len());
+        let mut r = Reader::new(&lines, i, text.len());
         if let Ok(v) = r.value() {
             if let Lit::Dict(entries) = &v.lit {
                 if let Some(a) = from_dict(entries) {

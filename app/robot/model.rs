@@ -179,23 +179,30 @@ impl RobotModel {
                 roots.len()
             )));
         }
+        // Breadth first from the root, each joint in file order; lookups by name take constant time.
+        let mut link_by_name: HashMap<&str, &urdf_rs::Link> = HashMap::new();
+        for l in &robot.links {
+            link_by_name.entry(l.name.as_str()).or_insert(l);
+        }
+        let mut joints_of: HashMap<&str, Vec<&urdf_rs::Joint>> = HashMap::new();
+        for j in &robot.joints {
+            joints_of.entry(j.parent.link.as_str()).or_default().push(j);
+        }
         let mut order: Vec<&urdf_rs::Link> = vec![roots[0]];
+        let mut reached: std::collections::HashSet<&str> =
+            std::collections::HashSet::from([roots[0].name.as_str()]);
         let mut joint_order: Vec<&urdf_rs::Joint> = Vec::new();
         let mut i = 0;
         while i < order.len() {
             let name = order[i].name.as_str();
-            for j in robot.joints.iter().filter(|j| j.parent.link == name) {
-                let child = robot
-                    .links
-                    .iter()
-                    .find(|l| l.name == j.child.link)
-                    .ok_or_else(|| {
-                        RobotError(format!(
-                            "joint '{}' names child link '{}', which does not exist",
-                            j.name, j.child.link
-                        ))
-                    })?;
-                if order.iter().any(|l| l.name == child.name) {
+            for &j in joints_of.get(name).map(Vec::as_slice).unwrap_or(&[]) {
+                let child = *link_by_name.get(j.child.link.as_str()).ok_or_else(|| {
+                    RobotError(format!(
+                        "joint '{}' names child link '{}', which does not exist",
+                        j.name, j.child.link
+                    ))
+                })?;
+                if !reached.insert(child.name.as_str()) {
                     return Err(RobotError(format!(
                         "link '{}' is reached twice: the joints form a loop",
                         child.name
@@ -212,7 +219,7 @@ impl RobotModel {
             ));
         }
         for j in &robot.joints {
-            if !robot.links.iter().any(|l| l.name == j.parent.link) {
+            if !link_by_name.contains_key(j.parent.link.as_str()) {
                 return Err(RobotError(format!(
                     "joint '{}' names parent link '{}', which does not exist",
                     j.name, j.parent.link

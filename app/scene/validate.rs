@@ -6,6 +6,7 @@ use super::names::Entry;
 use super::relation::{ObjectState, Relation};
 use super::simulation::{Body, Shape, Simulation};
 use serde_json::{Map, Value};
+use std::collections::{HashMap, HashSet};
 use std::fmt;
 
 /// How serious a finding is.
@@ -117,11 +118,77 @@ fn check_quat(out: &mut Out, path: &JsonPath, q: [f64; 4]) {
     }
 }
 
+/// The names for a message: all of them when there are few, else the first ones and how many there are (a
+/// scene with thousands of names would otherwise repeat them all in every finding about one).
 fn list(names: &[&str]) -> String {
+    const SHOWN: usize = 20;
     if names.is_empty() {
         "none".into()
-    } else {
+    } else if names.len() <= SHOWN {
         names.join(", ")
+    } else {
+        format!(
+            "{}, ... ({} in all)",
+            names[..SHOWN].join(", "),
+            names.len()
+        )
+    }
+}
+
+/// The scene's names, gathered once, so that checking each reference takes constant time.
+struct Names<'a> {
+    env: &'a Environment,
+    assets: HashSet<&'a str>,
+    object_types: HashSet<&'a str>,
+    /// Assets that some location lists in `location_asset_relations`.
+    located: HashSet<&'a str>,
+    /// For each asset, the objects its `asset_object_relations` list names.
+    related: HashMap<&'a str, HashSet<&'a str>>,
+    asset_list: String,
+    object_list: String,
+    location_list: String,
+}
+
+impl<'a> Names<'a> {
+    fn new(env: &'a Environment) -> Self {
+        let assets = env.asset_names();
+        let objects = env.object_names();
+        let mut located = HashSet::new();
+        for (_, e) in env.location_asset_relations.iter().flat_map(|m| m.iter()) {
+            if let Some(l) = e.valid() {
+                located.extend(l.iter().filter_map(|a| a.valid().map(String::as_str)));
+            }
+        }
+        let mut related: HashMap<&str, HashSet<&str>> = HashMap::new();
+        for (asset, e) in env.asset_object_relations.iter().flat_map(|m| m.iter()) {
+            if let Some(l) = e.valid() {
+                related.entry(asset).or_default().extend(
+                    l.iter()
+                        .filter_map(|r| r.valid().map(|r| r.object.as_str())),
+                );
+            }
+        }
+        Names {
+            env,
+            asset_list: list(&assets),
+            object_list: list(&objects),
+            location_list: list(&env.location_names()),
+            assets: assets.into_iter().collect(),
+            object_types: objects.into_iter().collect(),
+            located,
+            related,
+        }
+    }
+
+    /// [`Environment::is_asset`].
+    fn is_asset(&self, name: &str) -> bool {
+        self.assets.contains(name)
+    }
+
+    /// [`Environment::is_object`].
+    fn is_object(&self, name: &str) -> bool {
+        self.object_types.contains(name)
+            || self.env.sim().is_some_and(|s| s.instance(name).is_some())
     }
 }
 
@@ -166,8 +233,9 @@ pub fn validate(env: &Environment) -> Vec<SceneFinding> {
     if let Some(c) = &env.assets_metadata {
         catalog(c, &root.key(SECTIONS[2]), "asset", &mut out);
     }
-    asset_object_relations(env, &root, &mut out);
-    location_asset_relations(env, &root, &mut out);
+    let names = Names::new(env);
+    asset_object_relations(&names, &root, &mut out);
+    location_asset_relations(&names, &root, &mut out);
     if let Some(sim) = &env.simulation {
         let path = if env.simulation_nested {
             root.key(super::environment::SIMULATION_KEY)
@@ -175,7 +243,7 @@ pub fn validate(env: &Environment) -> Vec<SceneFinding> {
             JsonPath::root().key(super::environment::SIMULATION_KEY)
         };
         match sim {
-            Entry::Valid(s) => simulation(env, s, &path, &mut out),
+            Entry::Valid(s) => simulation(&names, s, &path, &mut out),
             Entry::Invalid(v) => out.error(
                 &path,
                 format!("expected an object, found {}", json::type_name(v)),
@@ -278,16 +346,15 @@ fn catalog(c: &Catalog, path: &JsonPath, what: &str, out: &mut Out) {
             }
         }
         Catalog::List(l) => {
-            let mut seen: Vec<&str> = Vec::new();
+            let mut seen: HashSet<&str> = HashSet::new();
             for (i, e) in l.iter().enumerate() {
                 match e {
                     Entry::Valid(s) => {
                         if s.trim().is_empty() {
                             out.error(&path.index(i), format!("empty {what} name"));
-                        } else if seen.contains(&s.as_str()) {
+                        } else if !seen.insert(s) {
                             out.warn(&path.index(i), format!("{what} '{s}' is listed twice"));
                         }
-                        seen.push(s);
                     }
                     Entry::Invalid(v) => out.error(
                         &path.index(i),
@@ -302,20 +369,20 @@ fn catalog(c: &Catalog, path: &JsonPath, what: &str, out: &mut Out) {
     }
 }
 
-fn asset_object_relations(env: &Environment, root: &JsonPath, out: &mut Out) {
+fn asset_object_relations(names: &Names<'_>, root: &JsonPath, out: &mut Out) {
+    let env = names.env;
     let Some(rels) = &env.asset_object_relations else {
         return;
     };
     let base = root.key(SECTIONS[3]);
-    let assets = env.asset_names();
     for (asset, e) in rels.iter() {
         let path = base.key(asset);
-        if env.assets_metadata.is_some() && !env.is_asset(asset) {
+        if env.assets_metadata.is_some() && !names.is_asset(asset) {
             out.error(
                 &path,
                 format!(
                     "'{asset}' is not an asset (assets_metadata has: {})",
-                    list(&assets)
+                    names.asset_list
                 ),
             );
         }
@@ -335,7 +402,7 @@ fn asset_object_relations(env: &Environment, root: &JsonPath, out: &mut Out) {
         for (i, item) in items.iter().enumerate() {
             let p = path.index(i);
             match item {
-                Entry::Valid(r) => relation(env, asset, r, &p, out),
+                Entry::Valid(r) => relation(names, asset, r, &p, out),
                 Entry::Invalid(Value::String(s)) => {
                     let msg = Relation::parse(s)
                         .err()
@@ -354,16 +421,16 @@ fn asset_object_relations(env: &Environment, root: &JsonPath, out: &mut Out) {
     }
 }
 
-fn relation(env: &Environment, asset: &str, r: &Relation, path: &JsonPath, out: &mut Out) {
+fn relation(names: &Names<'_>, asset: &str, r: &Relation, path: &JsonPath, out: &mut Out) {
+    let env = names.env;
     let known_sections = env.objects_metadata.is_some() || env.assets_metadata.is_some();
-    let known = env.is_object(&r.object) || env.is_asset(&r.object);
+    let known = names.is_object(&r.object) || names.is_asset(&r.object);
     if known_sections && !known {
         out.error(
             path,
             format!(
                 "'{}' (listed under '{asset}') is not an object or asset of the scene (objects: {})",
-                r.object,
-                list(&env.object_names())
+                r.object, names.object_list
             ),
         );
     }
@@ -376,7 +443,7 @@ fn relation(env: &Environment, asset: &str, r: &Relation, path: &JsonPath, out: 
         );
     }
     if let Some(arg) = &r.state_arg {
-        if arg != asset && known_sections && !env.is_asset(arg) && !env.is_object(arg) {
+        if arg != asset && known_sections && !names.is_asset(arg) && !names.is_object(arg) {
             out.error(
                 path,
                 format!("state argument '{arg}' is not an asset or object"),
@@ -385,13 +452,12 @@ fn relation(env: &Environment, asset: &str, r: &Relation, path: &JsonPath, out: 
     }
 }
 
-fn location_asset_relations(env: &Environment, root: &JsonPath, out: &mut Out) {
+fn location_asset_relations(names: &Names<'_>, root: &JsonPath, out: &mut Out) {
+    let env = names.env;
     let Some(rels) = &env.location_asset_relations else {
         return;
     };
     let base = root.key(SECTIONS[4]);
-    let locs = env.location_names();
-    let assets = env.asset_names();
     for (loc, e) in rels.iter() {
         let path = base.key(loc);
         if env.semantic_map_locations.is_some() && !env.is_location(loc) {
@@ -399,7 +465,7 @@ fn location_asset_relations(env: &Environment, root: &JsonPath, out: &mut Out) {
                 &path,
                 format!(
                     "'{loc}' is not a location (semantic_map_locations has: {})",
-                    list(&locs)
+                    names.location_list
                 ),
             );
         }
@@ -420,12 +486,12 @@ fn location_asset_relations(env: &Environment, root: &JsonPath, out: &mut Out) {
             let p = path.index(i);
             match item {
                 Entry::Valid(a) => {
-                    if env.assets_metadata.is_some() && !env.is_asset(a) {
+                    if env.assets_metadata.is_some() && !names.is_asset(a) {
                         out.error(
                             &p,
                             format!(
                                 "'{a}' is not an asset (assets_metadata has: {})",
-                                list(&assets)
+                                names.asset_list
                             ),
                         );
                     }
@@ -444,7 +510,7 @@ fn location_asset_relations(env: &Environment, root: &JsonPath, out: &mut Out) {
         let cpath = root.key(SECTIONS[2]);
         let list_form = matches!(c, Catalog::List(_));
         for (i, a) in c.names().into_iter().enumerate() {
-            if env.locations_of_asset(a).is_empty() {
+            if !names.located.contains(a) {
                 let p = if list_form {
                     cpath.index(i)
                 } else {
@@ -493,7 +559,8 @@ fn body(b: &Body, path: &JsonPath, out: &mut Out) {
     }
 }
 
-fn simulation(env: &Environment, sim: &Simulation, path: &JsonPath, out: &mut Out) {
+fn simulation(names: &Names<'_>, sim: &Simulation, path: &JsonPath, out: &mut Out) {
+    let env = names.env;
     wrong_types(
         out,
         &sim.extra,
@@ -504,12 +571,12 @@ fn simulation(env: &Environment, sim: &Simulation, path: &JsonPath, out: &mut Ou
         let base = path.key("assets");
         for (name, e) in assets.iter() {
             let p = base.key(name);
-            if env.assets_metadata.is_some() && !env.is_asset(name) {
+            if env.assets_metadata.is_some() && !names.is_asset(name) {
                 out.error(
                     &p,
                     format!(
                         "'{name}' is not an asset (assets_metadata has: {})",
-                        list(&env.asset_names())
+                        names.asset_list
                     ),
                 );
             }
@@ -548,12 +615,7 @@ fn simulation(env: &Environment, sim: &Simulation, path: &JsonPath, out: &mut Ou
                 ],
             );
             body(&inst.body, &p, out);
-            if env
-                .objects_metadata
-                .as_ref()
-                .is_some_and(|c| c.contains(name))
-                || env.is_asset(name)
-            {
+            if names.object_types.contains(name) || names.is_asset(name) {
                 out.warn(
                     &p,
                     format!("instance '{name}' has the same name as an object type or asset"),
@@ -564,13 +626,14 @@ fn simulation(env: &Environment, sim: &Simulation, path: &JsonPath, out: &mut Ou
                 None if !inst.body.extra.contains_key("type") => {
                     out.error(&p, format!("instance '{name}' has no type"))
                 }
-                Some(t) if types.is_some_and(|c| !c.contains(t)) => out.error(
-                    &p.key("type"),
-                    format!(
-                        "instance '{name}' has unknown type '{t}' (objects_metadata has: {})",
-                        list(&env.object_names())
+                Some(t) if types.is_some() && !names.object_types.contains(t.as_str()) => out
+                    .error(
+                        &p.key("type"),
+                        format!(
+                            "instance '{name}' has unknown type '{t}' (objects_metadata has: {})",
+                            names.object_list
+                        ),
                     ),
-                ),
                 _ => {}
             }
             if let Some(s @ ObjectState::Other(_)) = &inst.state {
@@ -580,16 +643,16 @@ fn simulation(env: &Environment, sim: &Simulation, path: &JsonPath, out: &mut Ou
                 );
             }
             if let Some(a) = &inst.asset {
-                if env.assets_metadata.is_some() && !env.is_asset(a) {
+                if env.assets_metadata.is_some() && !names.is_asset(a) {
                     out.error(
                         &p.key("asset"),
                         format!("instance '{name}' starts at unknown asset '{a}'"),
                     );
                 } else if let (Some(t), Some(_)) = (&inst.type_name, &env.asset_object_relations) {
-                    let listed = env
-                        .relations_of(a)
-                        .iter()
-                        .any(|r| r.object == *t || r.object == *name);
+                    let listed = names
+                        .related
+                        .get(a.as_str())
+                        .is_some_and(|r| r.contains(t.as_str()) || r.contains(name));
                     if !listed {
                         out.warn(
                             &p.key("asset"),

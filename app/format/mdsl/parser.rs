@@ -4,10 +4,11 @@
 //! token rules, argument rules, node rules and root/branch checks, reported at the offending token.
 
 use super::lexer::{js_number, tokenise, TokKind, Token};
-use crate::format::{line_col, ParseError};
+use crate::format::{line_col, too_deep, ParseError, MAX_DEPTH};
 use crate::tree::{
     Arg, Attributes, Call, Count, Family, Guard, Node, NodeId, NodeKind, Span, Tree,
 };
+use std::collections::{HashMap, HashSet};
 
 /// What follows a node's own arguments: attributes and `{` (composites, decorators, roots), attributes only
 /// (leaves), or nothing (branches).
@@ -199,6 +200,12 @@ impl<'a> Parser<'a> {
             };
             if tail == Tail::Block {
                 self.expect_open()?;
+            }
+            if stack.len() >= MAX_DEPTH {
+                return Err(self.err_at(
+                    at,
+                    format!("nodes nested deeper than {MAX_DEPTH} levels are not supported"),
+                ));
             }
             let (l, c) = self.line_col_at(self.toks[at].start);
             let end = self.toks[self.pos - 1].end;
@@ -629,33 +636,70 @@ impl<'a> Parser<'a> {
                 None => ParseError::new(1, 1, format!("{msg} (found none)")),
             });
         }
-        let mut seen: Vec<&str> = Vec::new();
+        let mut seen: HashSet<&str> = HashSet::new();
         for &r in roots {
             if let NodeKind::Root { name: Some(n) } = &self.tree.node(r).kind {
-                if seen.contains(&n.as_str()) {
+                if !seen.insert(n) {
                     return Err(self.err_node(
                         r,
                         format!("multiple root nodes found with duplicate name '{n}'"),
                     ));
                 }
-                seen.push(n);
             }
         }
         if !self.has_branches {
-            // Nothing to follow: skip walking the whole tree.
+            // Nothing to follow: skip walking the whole tree (and no branch makes it deeper than it reads).
             return Ok(());
         }
-        self.follow_refs(mains[0], &mut Vec::new())
+        self.follow_refs(mains[0])?;
+        match too_deep(&self.tree) {
+            Some(id) => Err(self.err_node(
+                id,
+                format!(
+                    "the tree nests deeper than {MAX_DEPTH} levels through the subtrees this branch reaches"
+                ),
+            )),
+            None => Ok(()),
+        }
     }
 
-    fn follow_refs(&self, root: NodeId, path: &mut Vec<NodeId>) -> Result<(), ParseError> {
-        path.push(root);
-        for id in self.tree.preorder(root) {
-            let NodeKind::Branch { reference } = &self.tree.node(id).kind else {
+    /// Follows the branch references from the main root, depth first, as Mistreevous does when it builds
+    /// the tree, and reports the first reference to an undefined root or back into the current path.
+    ///
+    /// Iterative (a chain of references as long as the input does not recurse), and each root is followed
+    /// once: a root whose references were all followed without an error reaches no cycle and no undefined
+    /// root, so following it again (Mistreevous does, for every branch) finds nothing either.
+    fn follow_refs(&self, main: NodeId) -> Result<(), ParseError> {
+        let tree = &self.tree;
+        let mut by_name: HashMap<&str, NodeId> = HashMap::new();
+        for &r in tree.roots() {
+            if let NodeKind::Root { name: Some(n) } = &tree.node(r).kind {
+                by_name.entry(n.as_str()).or_insert(r);
+            }
+        }
+        let branches = |root: NodeId| -> Vec<(NodeId, &str)> {
+            tree.preorder(root)
+                .into_iter()
+                .filter_map(|id| match &tree.node(id).kind {
+                    NodeKind::Branch { reference } => Some((id, reference.as_str())),
+                    _ => None,
+                })
+                .collect()
+        };
+        let mut done: HashSet<NodeId> = HashSet::new();
+        let mut on_path: HashSet<NodeId> = HashSet::from([main]);
+        let mut stack = vec![(main, branches(main), 0usize)];
+        while let Some((root, list, i)) = stack.last_mut() {
+            let root = *root;
+            let Some(&(id, reference)) = list.get(*i) else {
+                done.insert(root);
+                on_path.remove(&root);
+                stack.pop();
                 continue;
             };
-            let Some(target) = self.tree.named_root(reference) else {
-                let msg = match &self.tree.node(root).kind {
+            *i += 1;
+            let Some(&target) = by_name.get(reference) else {
+                let msg = match &tree.node(root).kind {
                     NodeKind::Root { name: Some(n) } => format!(
                         "subtree '{n}' has branch node that references root node '{reference}' which has not been defined"
                     ),
@@ -665,12 +709,12 @@ impl<'a> Parser<'a> {
                 };
                 return Err(self.err_node(id, msg));
             };
-            if path.contains(&target) {
-                let mut names: Vec<String> = path
+            if on_path.contains(&target) {
+                let mut names: Vec<String> = stack
                     .iter()
-                    .filter_map(|&r| root_name(&self.tree, r))
+                    .filter_map(|(r, _, _)| root_name(tree, *r))
                     .collect();
-                names.push(reference.clone());
+                names.push(reference.to_string());
                 return Err(self.err_node(
                     id,
                     format!(
@@ -679,9 +723,12 @@ impl<'a> Parser<'a> {
                     ),
                 ));
             }
-            self.follow_refs(target, path)?;
+            if done.contains(&target) {
+                continue;
+            }
+            on_path.insert(target);
+            stack.push((target, branches(target), 0));
         }
-        path.pop();
         Ok(())
     }
 }

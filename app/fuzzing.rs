@@ -1,0 +1,244 @@
+//! One entry function per kind of input the program reads, shared by the fuzz targets in `fuzz/` and by the
+//! corpus replay test (`tests/fuzz_corpus.rs`), so both run exactly the same code.
+//!
+//! Every function takes raw bytes (read as UTF-8 with invalid sequences replaced, so every input means
+//! something) and must return without panicking, whatever they are. Where a parse succeeds the function goes
+//! on to what the program does next with the result, and checks the round trips that should hold: a tree read
+//! from any format is written back in each format and read again, and must come back the same.
+//!
+//! Not part of the public API.
+
+use crate::format::{btcpp, json, mdsl};
+use crate::tree::{Arg, Tree};
+use std::borrow::Cow;
+
+/// The input as text.
+fn text(data: &[u8]) -> Cow<'_, str> {
+    String::from_utf8_lossy(data)
+}
+
+/// Every argument of every call in the tree is finite (JSON has no infinities or NaN: they export as `null`).
+fn all_numbers_finite(tree: &Tree) -> bool {
+    tree.ids().all(|id| {
+        let n = tree.node(id);
+        let a = &n.attrs;
+        n.kind
+            .call()
+            .into_iter()
+            .chain(a.while_.as_ref().map(|g| &g.call))
+            .chain(a.until.as_ref().map(|g| &g.call))
+            .chain(a.entry.iter())
+            .chain(a.exit.iter())
+            .chain(a.step.iter())
+            .flat_map(|c| c.args.iter())
+            .all(|x| !matches!(x, Arg::Number(v) if !v.is_finite()))
+    })
+}
+
+/// Writes a tree read from some format in every format that can express it, reads each back and checks
+/// that the tree is unchanged. `from_mdsl`: the tree's names came from MDSL words, so MDSL can print them.
+fn round_trips(tree: &Tree, from_mdsl: bool) {
+    // MDSL: print, parse, same tree; the printed text is a fixed point.
+    if from_mdsl && mdsl::unprintable(tree).is_none() {
+        let text = mdsl::print(tree);
+        let back = mdsl::parse(&text)
+            .unwrap_or_else(|e| panic!("printed MDSL does not parse: {e}\n{text}"));
+        assert!(
+            back.same_structure(tree),
+            "MDSL round trip changed the tree:\n{text}"
+        );
+        assert_eq!(
+            mdsl::print(&back),
+            text,
+            "printed MDSL is not a fixed point"
+        );
+    } else {
+        let _ = mdsl::print(tree);
+    }
+    // Mistreevous JSON: export, import, same tree; the export is stable.
+    let exported = json::export_string(tree);
+    match json::import(&exported) {
+        Ok(back) => {
+            if all_numbers_finite(tree) {
+                assert!(
+                    back.same_structure(tree),
+                    "JSON round trip changed the tree:\n{exported}"
+                );
+                assert_eq!(
+                    json::export_string(&back),
+                    exported,
+                    "JSON export is unstable"
+                );
+            }
+        }
+        // serde_json stops at 128 levels of nesting: a deep tree (each composite is an object and an array)
+        // exports to JSON that cannot be read back. Anything else is a bug.
+        Err(e) => assert!(
+            e.message.contains("recursion limit"),
+            "exported JSON does not import: {e}\n{exported}"
+        ),
+    }
+    // BehaviorTree.CPP: export what has an equivalent, import, same tree; the export is stable.
+    if let Ok(xml) = btcpp::export(tree) {
+        let back = btcpp::import(&xml)
+            .unwrap_or_else(|e| panic!("exported BT.CPP XML does not import: {e}\n{xml}"));
+        assert!(
+            back.same_structure(tree),
+            "BT.CPP round trip changed the tree:\n{xml}"
+        );
+        assert_eq!(
+            btcpp::export(&back).ok().as_deref(),
+            Some(xml.as_str()),
+            "BT.CPP export is unstable"
+        );
+    }
+}
+
+/// MDSL text (`.mdsl` trees, the MDSL editor, the model's main sequence once compiled).
+pub fn mdsl(data: &[u8]) {
+    let text = text(data);
+    if let Ok(tree) = mdsl::parse(&text) {
+        round_trips(&tree, true);
+    }
+}
+
+/// Mistreevous JSON definitions.
+pub fn json_tree(data: &[u8]) {
+    let text = text(data);
+    if let Ok(tree) = json::import(&text) {
+        round_trips(&tree, false);
+    }
+}
+
+/// BehaviorTree.CPP v4 XML.
+pub fn btcpp(data: &[u8]) {
+    let text = text(data);
+    if let Ok(tree) = btcpp::import(&text) {
+        round_trips(&tree, false);
+    }
+}
+
+/// A scene's `environment.json`: read, validate, write back, read again.
+pub fn environment(data: &[u8]) {
+    use crate::scene::{validate, Environment};
+    let text = text(data);
+    let Ok(env) = Environment::from_json_str(&text) else {
+        return;
+    };
+    let _ = validate(&env);
+    let _ = env.planner_view();
+    let written = env.to_json_string();
+    let back = Environment::from_json_str(&written)
+        .unwrap_or_else(|e| panic!("a written environment does not read back: {e}\n{written}"));
+    assert_eq!(
+        back.to_json_string(),
+        written,
+        "environment write-read-write is unstable"
+    );
+}
+
+/// An action definitions file (JSON5).
+pub fn actions(data: &[u8]) {
+    use crate::actions::ActionSet;
+    let text = text(data);
+    if let Ok(set) = ActionSet::from_json5(&text) {
+        for d in set.definitions() {
+            let _ = d.signature();
+        }
+        let _ = crate::planner::prompts::node_definitions_text(&set);
+    }
+}
+
+/// A robot's skill mapping (`skills.json`).
+pub fn skills(data: &[u8]) {
+    let text = text(data);
+    let _ = crate::sim::SkillMap::from_json_str(&text);
+}
+
+/// A robot description (URDF): read, then place every link at the rest positions.
+pub fn urdf(data: &[u8]) {
+    use crate::robot::RobotModel;
+    let text = text(data);
+    if let Ok(robot) = RobotModel::from_urdf(&text) {
+        let q = robot.rest_positions();
+        let _ = robot.link_poses(&nalgebra::Isometry3::identity(), &q);
+    }
+}
+
+/// A model's planning reply: read it, compile it into the goal-check template, write the tree out; and the
+/// same text as a model's answer to a visual question.
+pub fn reply(data: &[u8]) {
+    use crate::planner::{compile, parse_reply, parse_visual_answer};
+    let text = text(data);
+    if let Ok(reply) = parse_reply(&text) {
+        if let Ok(tree) = compile(&reply, 3) {
+            round_trips(&tree, true);
+        }
+    }
+    let _ = parse_visual_answer(&text);
+}
+
+/// An execution trace (JSON lines): read, replay the states, write back, read again.
+pub fn trace(data: &[u8]) {
+    use crate::exec::Trace;
+    let text = text(data);
+    let Ok(trace) = Trace::from_jsonl(&text) else {
+        return;
+    };
+    let last = trace.last_tick();
+    for tick in [0, last / 2, last, last.saturating_add(1)] {
+        let _ = trace.states_at(tick);
+        let _ = trace.node_states_at(tick);
+        let _ = trace.events_at(tick);
+    }
+    let written = trace.to_jsonl();
+    let back = Trace::from_jsonl(&written)
+        .unwrap_or_else(|e| panic!("a written trace does not read back: {e:?}\n{written}"));
+    assert_eq!(back, trace, "trace round trip changed the trace");
+}
+
+/// What a model server sends back: a whole chat-completions body, the same bytes as a server-sent-events
+/// stream (split where the first byte says, to exercise reassembly across chunks), an error body, and a
+/// recording file of exchanges.
+pub fn model(data: &[u8]) {
+    use crate::model::{error_message, parse_completion, Recording};
+    let _ = parse_completion(data, "fallback-model");
+    let _ = error_message(data, "Bad Request");
+    let split = data.first().map_or(0, |&b| b as usize).min(data.len());
+    let _ = crate::model::fuzz_stream(&[&data[..split], &data[split..]]);
+    if let Ok(rec) = Recording::from_json_str(&text(data)) {
+        let written = rec.to_json_string();
+        assert!(
+            Recording::from_json_str(&written).is_ok(),
+            "a written recording does not read back:\n{written}"
+        );
+    }
+}
+
+/// A scene's `experiment.json` (trial criteria).
+pub fn experiment(data: &[u8]) {
+    let text = text(data);
+    let _ = crate::sim::Experiment::from_json_str(&text);
+}
+
+/// A scripted perception file (question -> answers).
+pub fn perception(data: &[u8]) {
+    let text = text(data);
+    let _ = crate::sim::Scripted::from_json_str(&text);
+}
+
+/// Every entry, by the name of its fuzz target (and corpus folder).
+pub const TARGETS: [(&str, fn(&[u8])); 12] = [
+    ("mdsl", mdsl),
+    ("json_tree", json_tree),
+    ("btcpp", btcpp),
+    ("environment", environment),
+    ("actions", actions),
+    ("skills", skills),
+    ("urdf", urdf),
+    ("reply", reply),
+    ("trace", trace),
+    ("model", model),
+    ("experiment", experiment),
+    ("perception", perception),
+];
