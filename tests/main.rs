@@ -13,6 +13,7 @@ mod mdsl;
 mod model;
 mod model_faults;
 mod planner;
+mod properties;
 mod render;
 mod robot;
 mod scenarios;

@@ -283,6 +283,21 @@ impl Editor {
             if is_root != matches!(kind, NodeKind::Root { .. }) {
                 return err("only a root can be a root; change the root's name instead");
             }
+            // A definition has exactly one unnamed main root, and its named roots have distinct names.
+            match (&n.kind, &kind) {
+                (NodeKind::Root { name: None }, NodeKind::Root { name: Some(_) }) => {
+                    return err("the main root has no name; name another root instead")
+                }
+                (NodeKind::Root { name: Some(_) }, NodeKind::Root { name: None }) => {
+                    return err("there is already a main root (the unnamed one)")
+                }
+                (NodeKind::Root { name: Some(old) }, NodeKind::Root { name: Some(new) })
+                    if old != new && t.named_root(new).is_some() =>
+                {
+                    return err(format!("there is already a root named '{new}'"))
+                }
+                _ => {}
+            }
             let count = n.children.len();
             match kind.family() {
                 Family::Leaf if count > 0 => {

@@ -240,6 +240,10 @@ impl<'a> Flow<'a> {
             Count::Exactly(n) => (n.clamp(1, MAX_ITERATIONS), true),
             Count::Range(_, b) => (b.clamp(1, MAX_ITERATIONS), true),
         };
+        let fewest = match attempts {
+            Count::Range(a, _) => a.clamp(1, cap),
+            _ => cap,
+        };
         let mut out = Outcome {
             seen: input.clone(),
             ..Outcome::default()
@@ -258,13 +262,15 @@ impl<'a> Flow<'a> {
                     next.insert(s.clone(), p);
                 }
             }
-            if bounded {
-                out.failure.join(o.failure);
-            }
             if next.is_empty() {
                 break;
             }
             delta = next;
+        }
+        if bounded {
+            // The retry fails only when its last attempt fails: the states after that many failed
+            // attempts, with paths that go through every one of them.
+            out.failure = self.all_attempts(child, input, fewest, cap, "retry", false);
         }
         out
     }
@@ -274,6 +280,10 @@ impl<'a> Flow<'a> {
             Count::Unbounded => (MAX_ITERATIONS, false, false),
             Count::Exactly(n) => (n.clamp(1, MAX_ITERATIONS), true, n == 0),
             Count::Range(a, b) => (b.clamp(1, MAX_ITERATIONS), true, a == 0),
+        };
+        let fewest = match iterations {
+            Count::Range(a, _) => a.clamp(1, cap),
+            _ => cap,
         };
         let mut out = Outcome {
             seen: input.clone(),
@@ -296,13 +306,131 @@ impl<'a> Flow<'a> {
                     next.insert(s.clone(), p);
                 }
             }
-            if bounded {
-                out.success.join(o.success);
-            }
             if next.is_empty() {
                 break;
             }
             delta = next;
+        }
+        if bounded && iterations != Count::Exactly(0) {
+            // The repeat succeeds only when its last iteration succeeds (`repeat [0]` at once).
+            out.success
+                .join(self.all_attempts(child, input, fewest, cap, "repeat", true));
+        }
+        out
+    }
+
+    /// The states after `k` runs of `child` that all ended the same way (failed for a retry, `succeeded` for
+    /// a repeat), for every `k` from `fewest` to `most`, each with a path through all `k` runs (`marker`
+    /// between them), as an executor takes them.
+    ///
+    /// The sets of states after 1, 2, ... runs are worked out until one repeats the one before (the state
+    /// space is small, so that comes soon); from there every further run gives the same states, and a
+    /// path through more runs is pieced together from one run of `child` per state.
+    fn all_attempts(
+        &mut self,
+        child: NodeId,
+        input: &States,
+        fewest: u64,
+        most: u64,
+        marker: &str,
+        succeeded: bool,
+    ) -> States {
+        let pick = |o: Outcome| if succeeded { o.success } else { o.failure };
+        let states = |x: &States| x.iter().map(|(s, _)| s.clone()).collect::<BTreeSet<_>>();
+        let mut out = States::new();
+        let mut history = vec![states(input)];
+        let mut cur = input.clone();
+        let mut k = 0;
+        while k < most {
+            let start = if k == 0 {
+                cur.clone()
+            } else {
+                cur.clone().with_step(marker)
+            };
+            let next = pick(self.run(child, &start));
+            k += 1;
+            if next.is_empty() {
+                break;
+            }
+            let set = states(&next);
+            if history.last() == Some(&set) {
+                // Stable: the states after k runs are those after any number of runs from k on.
+                let want = fewest.max(k);
+                out.join(self.more_runs(child, next, want - k, marker, succeeded));
+                break;
+            }
+            if k >= fewest {
+                out.join(next.clone());
+            }
+            if history.contains(&set) {
+                // The sets cycle (rare): the paths found so far must do.
+                break;
+            }
+            history.push(set);
+            cur = next;
+        }
+        out
+    }
+
+    /// `stable` (states after some number of runs, each a state after one more run from another of them)
+    /// with every path extended by `more` runs of `child`.
+    fn more_runs(
+        &mut self,
+        child: NodeId,
+        stable: States,
+        more: u64,
+        marker: &str,
+        succeeded: bool,
+    ) -> States {
+        /// Paths longer than this are not made: a witness that long helps no one (and loops nested in loops
+        /// would multiply them).
+        const LONGEST: usize = 10_000;
+        if more == 0 {
+            return stable;
+        }
+        // For each state, one state it follows from in one run, and that run's steps.
+        let mut from: HashMap<super::state::Sym, (super::state::Sym, Vec<String>)> = HashMap::new();
+        for (s, p) in stable.iter() {
+            // From the state with its own path, so that what the run records for the leaves (and any
+            // finding) has a real path too; the run's steps are what follows that path.
+            let mut start = States::new();
+            start.insert(s.clone(), p.clone());
+            let o = self.run(child, &start.with_step(marker));
+            let reached = if succeeded { o.success } else { o.failure };
+            for (t, q) in reached.iter() {
+                let steps = &q[p.len().min(q.len())..];
+                let shorter = from.get(t).is_none_or(|(_, r)| steps.len() < r.len());
+                if shorter {
+                    from.insert(t.clone(), (s.clone(), steps.to_vec()));
+                }
+            }
+        }
+        let mut out = States::new();
+        for (t, path) in stable.iter() {
+            let mut runs: Vec<&Vec<String>> = Vec::new();
+            let mut at = t;
+            let mut len = path.len();
+            for _ in 0..more {
+                let Some((s, steps)) = from.get(at) else {
+                    break;
+                };
+                len += steps.len();
+                if len > LONGEST {
+                    break;
+                }
+                runs.push(steps);
+                at = s;
+            }
+            let first = stable
+                .iter()
+                .find(|(s, _)| *s == at)
+                .map(|(_, p)| p.clone())
+                .unwrap_or_else(|| path.clone());
+            let mut full = first;
+            for steps in runs.iter().rev() {
+                full.extend(steps.iter().cloned());
+            }
+            out.insert(t.clone(), full);
         }
         out
     }
