@@ -227,8 +227,11 @@ pub fn perception(data: &[u8]) {
     let _ = crate::sim::Scripted::from_json_str(&text);
 }
 
+/// An entry function: takes any bytes, returns only when they are handled.
+pub type Entry = fn(&[u8]);
+
 /// Every entry, by the name of its fuzz target (and corpus folder).
-pub const TARGETS: [(&str, fn(&[u8])); 12] = [
+pub const TARGETS: [(&str, Entry); 12] = [
     ("mdsl", mdsl),
     ("json_tree", json_tree),
     ("btcpp", btcpp),

@@ -93,7 +93,7 @@ impl<'a> LineIndex<'a> {
                 starts.push(i + 1);
             }
         }
-        if bytes.len() % Self::BLOCK == 0 {
+        if bytes.len().is_multiple_of(Self::BLOCK) {
             // The block that starts at the end of the text (where an offset may point).
             chars_before.push(chars);
         }
@@ -172,8 +172,8 @@ pub(crate) fn too_deep(tree: &Tree) -> Option<NodeId> {
     while let Some((root, next, i)) = stack.last_mut() {
         if let Some(&t) = next.get(*i) {
             *i += 1;
-            if !height.contains_key(&t) {
-                height.insert(t, None);
+            if let std::collections::hash_map::Entry::Vacant(e) = height.entry(t) {
+                e.insert(None);
                 stack.push((t, refs(t), 0));
             }
             continue;
