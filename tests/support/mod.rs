@@ -6,5 +6,6 @@
 // Each test module uses only part of the helpers.
 #![allow(dead_code)]
 
+pub mod big_inputs;
 pub mod images;
 pub mod openai_server;
