@@ -215,6 +215,12 @@ impl Trace {
                     if ev.tick < tick {
                         return Err(fail(format!("tick {} after tick {tick}", ev.tick)));
                     }
+                    if let Some(s) = t.steps.last().filter(|s| ev.tick <= s.tick) {
+                        return Err(fail(format!(
+                            "an event of tick {} after the step line that closed tick {}",
+                            ev.tick, s.tick
+                        )));
+                    }
                     let Some(inst) = t.header.instances.get(ev.instance.index()) else {
                         return Err(fail(format!("no instance {}", ev.instance.0)));
                     };

@@ -301,7 +301,17 @@ impl<'t, 'o> Exporter<'t, 'o> {
         }
         for &r in tree.roots() {
             let id = match &tree.node(r).kind {
-                NodeKind::Root { name: Some(n) } => n.clone(),
+                NodeKind::Root { name: Some(n) } => {
+                    if !is_mdsl_identifier(n) || !n.chars().all(is_xml_char) {
+                        return ex.fail(
+                            r,
+                            format_args!(
+                                "cannot be exported: the root name '{n}' would not read back as a BT.CPP tree ID that is an MDSL root name"
+                            ),
+                        );
+                    }
+                    n.clone()
+                }
                 _ => main_id.clone(),
             };
             ex.ids.insert(r, id);
@@ -328,7 +338,7 @@ impl<'t, 'o> Exporter<'t, 'o> {
                     ),
                 );
             }
-            if !is_xml_name(&call.name) {
+            if !is_xml_name(&call.name) || !is_mdsl_identifier(&call.name) {
                 return self.fail(
                     id,
                     format_args!(

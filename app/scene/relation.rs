@@ -127,10 +127,14 @@ impl Relation {
             return Err(format!("'{t}' has a state but names no object"));
         }
         let state = ObjectState::parse(inner);
-        let state_arg = inner.find('(').and_then(|i| {
-            let a = inner[i + 1..].trim_end_matches(')').trim();
-            (!a.is_empty()).then(|| a.to_string())
-        });
+        // `state(argument)` only: anything else around the parentheses is not an argument, and
+        // [`Relation`]'s `Display` writes `(state(argument))` back.
+        let state_arg = inner
+            .split_once('(')
+            .and_then(|(_, a)| a.strip_suffix(')'))
+            .map(str::trim)
+            .filter(|a| !a.is_empty() && !a.contains(['(', ')']))
+            .map(str::to_string);
         Ok(Relation {
             state: Some(state),
             state_arg,
