@@ -2,7 +2,11 @@
 # Fuzzes every target (or the ones named) for SECONDS each, one after another, keeping what it finds in
 # fuzz/corpus/<target>/, then minimizes each corpus (`cargo fuzz cmin`) and prints the executions per target.
 #
-#   fuzz/run.sh [SECONDS] [TARGET...]        # default 180 seconds, all targets
+#   fuzz/run.sh [SECONDS] [TARGET...]        # default 180 seconds, all targets; 0 only minimizes
+#
+# Inputs are at most 4 KB while fuzzing (the readers are linear, so size finds little more; the large inputs
+# are `tests/support/big_inputs.rs`), and the kept corpus is the smallest set that covers every edge the whole
+# corpus covers (`-set_cover_merge=1 -use_counters=0`), so that it stays small enough to keep in git.
 #
 # Needs the nightly toolchain and cargo-fuzz (`cargo install cargo-fuzz`). Seeds come from fuzz/seeds/ when
 # `python3 fuzz/seed.py` has made it (the shipped scenes, robot, prompts and test inputs), and from the kept
@@ -34,17 +38,22 @@ for t in "${targets[@]}"; do
     if [ -d "fuzz/seeds/$t" ]; then
         seeds=("fuzz/seeds/$t")
     fi
-    echo "== $t: fuzzing for $secs s"
-    status=0
-    nice cargo +nightly fuzz run "${flags[@]}" "$t" "fuzz/corpus/$t" "${seeds[@]}" -- \
-        -max_total_time="$secs" -timeout=5 -rss_limit_mb=2048 -print_final_stats=1 \
-        >"$logs/$t.log" 2>&1 || status=$?
-    execs[$t]=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$logs/$t.log" | grep -o '[0-9]*$' || echo "?")
-    if [ "$status" -ne 0 ]; then
-        crashed[$t]=$(grep -o 'Test unit written to .*' "$logs/$t.log" | sed 's/Test unit written to //' | tr '\n' ' ')
-        echo "   stopped with status $status: ${crashed[$t]} (see $logs/$t.log)"
+    : >"$logs/$t.log"
+    execs[$t]=0
+    if [ "$secs" -gt 0 ]; then
+        echo "== $t: fuzzing for $secs s"
+        status=0
+        nice cargo +nightly fuzz run "${flags[@]}" "$t" "fuzz/corpus/$t" "${seeds[@]}" -- \
+            -max_total_time="$secs" -max_len=4096 -timeout=5 -rss_limit_mb=2048 -print_final_stats=1 \
+            >"$logs/$t.log" 2>&1 || status=$?
+        execs[$t]=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$logs/$t.log" | grep -o '[0-9]*$' || echo "?")
+        if [ "$status" -ne 0 ]; then
+            crashed[$t]=$(grep -o 'Test unit written to .*' "$logs/$t.log" | sed 's/Test unit written to //' | tr '\n' ' ')
+            echo "   stopped with status $status: ${crashed[$t]} (see $logs/$t.log)"
+        fi
     fi
-    nice cargo +nightly fuzz cmin "${flags[@]}" "$t" "fuzz/corpus/$t" >>"$logs/$t.log" 2>&1
+    nice cargo +nightly fuzz cmin "${flags[@]}" "$t" "fuzz/corpus/$t" -- \
+        -set_cover_merge=1 -use_counters=0 -max_len=4096 >>"$logs/$t.log" 2>&1
 done
 
 printf '\n%-12s %12s %8s %10s  %s\n' target executions files bytes crash

@@ -906,6 +906,16 @@ struct ModelEntry {
 /// `double`/`int`/... read as numbers, `bool` as booleans), and the attribute order otherwise (as strings).
 /// `{x}` values become `$x` property references. Nodes without an MDSL equivalent are refused.
 pub fn import(text: &str) -> Result<Tree, ParseError> {
+    if let Some(at) = crowded_element(text) {
+        let (l, c) = super::line_col(text, at);
+        return Err(ParseError::new(
+            l,
+            c,
+            format!(
+                "an element with more than {MAX_ATTRIBUTES} attributes (BehaviorTree.CPP nodes take a few ports)"
+            ),
+        ));
+    }
     let doc = roxmltree::Document::parse(text).map_err(|e| {
         let p = e.pos();
         let msg = e
@@ -936,6 +946,60 @@ pub fn import(text: &str) -> Result<Tree, ParseError> {
         ));
     }
     Ok(im.tree)
+}
+
+/// Most attributes one element may have. The XML reader checks each attribute of an element against the
+/// ones before it, so an element with k attributes costs k²/2 comparisons: one with all of a 1 MB file's
+/// attributes would take minutes. BT.CPP nodes have a few ports.
+const MAX_ATTRIBUTES: usize = 256;
+
+/// Where the first start tag with more than [`MAX_ATTRIBUTES`] attributes begins (attributes counted as the
+/// `=` outside quoted values), skipping comments, CDATA sections, processing instructions, declarations and
+/// end tags. One pass over the text.
+fn crowded_element(text: &str) -> Option<usize> {
+    let b = text.as_bytes();
+    let mut i = 0;
+    while let Some(k) = text[i..].find('<') {
+        let at = i + k;
+        let rest = &text[at..];
+        let past = |end: &str| rest.find(end).map(|e| at + e + end.len());
+        let next = if rest.starts_with("<!--") {
+            past("-->")
+        } else if rest.starts_with("<![CDATA[") {
+            past("]]>")
+        } else if rest.starts_with("<?") {
+            past("?>")
+        } else if rest.starts_with("<!") || rest.starts_with("</") {
+            past(">")
+        } else {
+            let mut quote = None;
+            let mut count = 0;
+            let mut end = None;
+            for (j, &c) in b.iter().enumerate().skip(at + 1) {
+                match quote {
+                    Some(q) if c == q => quote = None,
+                    Some(_) => {}
+                    None => match c {
+                        b'"' | b'\'' => quote = Some(c),
+                        b'=' => {
+                            count += 1;
+                            if count > MAX_ATTRIBUTES {
+                                return Some(at);
+                            }
+                        }
+                        b'>' => {
+                            end = Some(j + 1);
+                            break;
+                        }
+                        _ => {}
+                    },
+                }
+            }
+            end
+        };
+        i = next?;
+    }
+    None
 }
 
 /// Refuses a `Repeat` / `RetryUntilSuccessful` below a `ParallelAll` (also through SubTrees): BT.CPP loops

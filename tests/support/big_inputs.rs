@@ -271,16 +271,33 @@ fn btcpp_alls_sharing_a_subtree(size: usize) -> String {
     s
 }
 
-/// A model declaring many ports and one leaf giving them all.
+/// A model declaring 200 ports, and leaves giving them all (the most attributes an element may have is 256).
 fn btcpp_many_ports(size: usize) -> String {
-    let n = size / 60;
+    let n = 200;
     let mut s = String::from("<root BTCPP_format=\"4\">\n<TreeNodesModel>\n<Action ID=\"Act\">\n");
     for i in 0..n {
         s.push_str(&format!("<input_port name=\"p{i}\" type=\"int\"/>\n"));
     }
-    s.push_str("</Action>\n</TreeNodesModel>\n<BehaviorTree ID=\"Main\">\n<Act");
-    for i in 0..n {
+    s.push_str("</Action>\n</TreeNodesModel>\n<BehaviorTree ID=\"Main\">\n<Sequence>\n");
+    while s.len() < size {
+        s.push_str("<Act");
+        for i in 0..n {
+            s.push_str(&format!(" p{i}=\"{i}\""));
+        }
+        s.push_str("/>\n");
+    }
+    s.push_str("</Sequence>\n</BehaviorTree>\n</root>\n");
+    s
+}
+
+/// One element with as many attributes as the input holds: refused before the XML reader, which would
+/// compare every attribute with every earlier one.
+fn btcpp_crowded_element(size: usize) -> String {
+    let mut s = String::from("<root BTCPP_format=\"4\">\n<BehaviorTree ID=\"Main\">\n<Act");
+    let mut i = 0;
+    while s.len() < size {
         s.push_str(&format!(" p{i}=\"{i}\""));
+        i += 1;
     }
     s.push_str("/>\n</BehaviorTree>\n</root>\n");
     s
@@ -386,6 +403,15 @@ pub fn tree_shapes() -> Vec<Shape> {
             entry: fuzzing::btcpp,
             make: btcpp_many_ports,
             accepted: btcpp_ok,
+        },
+        Shape {
+            name: "btcpp: crowded element",
+            entry: fuzzing::btcpp,
+            make: btcpp_crowded_element,
+            accepted: |t| {
+                bt_builder::format::btcpp::import(t)
+                    .is_err_and(|e| e.message.contains("more than 256 attributes"))
+            },
         },
     ]
 }
