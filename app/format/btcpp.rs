@@ -1389,8 +1389,15 @@ impl<'t> Importer<'t> {
                 format!("<{tag}> {attr}=\"{v}\" reads the count from the blackboard at run time; MDSL counts are fixed"),
             ));
         }
+        // MDSL (and Mistreevous JSON) counts stop at 2^53, the largest integer a JavaScript number holds.
+        const MAX_COUNT: i64 = 1 << 53;
         match v.parse::<i64>() {
             Ok(-1) => Ok(Count::Unbounded),
+            Ok(n) if n > MAX_COUNT => Err(self.err_attr(
+                el,
+                attr,
+                format!("<{tag}> {attr}=\"{v}\" is larger than 2^53, which no MDSL count can be"),
+            )),
             Ok(n) if n >= 0 => Ok(Count::Exactly(n as u64)),
             _ => Err(self.err_attr(
                 el,
