@@ -5,8 +5,9 @@
 #   fuzz/run.sh [SECONDS] [TARGET...]        # default 180 seconds, all targets; 0 only minimizes
 #
 # Inputs are at most 4 KB while fuzzing (the readers are linear, so size finds little more; the large inputs
-# are `tests/support/big_inputs.rs`), and the kept corpus is the smallest set that covers every edge the whole
-# corpus covers (`-set_cover_merge=1 -use_counters=0`), so that it stays small enough to keep in git.
+# are `tests/support/big_inputs.rs`). The kept corpus is the smallest set of inputs cut to 1 KB that covers
+# every edge they cover (`-set_cover_merge=1 -use_counters=0 -max_len=1024`): about 500 KB for all targets,
+# small enough to keep in git, with 2-16% fewer edges than the 4 KB inputs (the seeds have the rest).
 #
 # Needs the nightly toolchain and cargo-fuzz (`cargo install cargo-fuzz`). Seeds come from fuzz/seeds/ when
 # `python3 fuzz/seed.py` has made it (the shipped scenes, robot, prompts and test inputs), and from the kept
@@ -53,7 +54,7 @@ for t in "${targets[@]}"; do
         fi
     fi
     nice cargo +nightly fuzz cmin "${flags[@]}" "$t" "fuzz/corpus/$t" -- \
-        -set_cover_merge=1 -use_counters=0 -max_len=4096 >>"$logs/$t.log" 2>&1
+        -set_cover_merge=1 -use_counters=0 -max_len=1024 >>"$logs/$t.log" 2>&1
 done
 
 printf '\n%-12s %12s %8s %10s  %s\n' target executions files bytes crash
