@@ -71,28 +71,12 @@ fn a_tls_handshake_with_a_plain_http_server_fails_with_a_tls_message() {
 
 #[test]
 fn the_app_keeps_drawing_frames_while_a_request_hangs_and_cancel_ends_it() {
-    use bt_builder::ui::{BtApp, ChatEntry, ProviderKind, StartOptions};
+    use super::support::app::{app_on_server, no_session, send_chat};
+    use bt_builder::ui::ChatEntry;
     use egui_kittest::kittest::Queryable;
     let server = TestServer::start(|_, _| Reply::completion("late").delay(Duration::from_secs(30)));
-    let mut h = egui_kittest::Harness::builder()
-        .with_size([1400.0, 900.0])
-        .build_eframe(|cc| {
-            BtApp::new(
-                cc,
-                StartOptions {
-                    no_session: true,
-                    ..Default::default()
-                },
-            )
-        });
-    let s = h.state_mut().model_settings_mut();
-    s.provider = ProviderKind::OpenAi;
-    s.base_url = server.url();
-    h.run_steps(2);
-    *h.state_mut().chat_input_mut() = "throw away the cup".into();
-    h.run_steps(1);
-    h.get_by_label("Send").click();
-    h.run_steps(1);
+    let mut h = app_on_server(no_session(), &server.url());
+    send_chat(&mut h, "throw away the cup");
     // The request is in flight and will not be answered for 30 s: frames keep coming.
     let start = Instant::now();
     for _ in 0..30 {

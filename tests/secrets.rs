@@ -6,8 +6,9 @@
 //! The app part runs in a child process (the ignored test [`secrets_child_app`]) so its HOME and session
 //! variables do not leak into the other tests.
 
+use super::support::app::{app_on_server, choose_vlm_perception, send_chat};
 use super::support::openai_server::{Reply, TestServer};
-use bt_builder::ui::{BtApp, ChatEntry, ProviderKind, StartOptions};
+use bt_builder::ui::{BtApp, ChatEntry, StartOptions};
 use egui_kittest::kittest::Queryable;
 use egui_kittest::Harness;
 use std::path::{Path, PathBuf};
@@ -133,18 +134,10 @@ fn the_cli_never_writes_or_prints_the_key() {
 #[ignore = "a child process of the_app_never_writes_the_key; it needs its own HOME and session"]
 fn secrets_child_app() {
     let url = std::env::var("BT_SECRETS_SERVER").expect("started by the parent test");
-    let mut h = Harness::builder()
-        .with_size([1400.0, 900.0])
-        .build_eframe(|cc| BtApp::new(cc, StartOptions::default()));
-    let s = h.state_mut().model_settings_mut();
-    s.provider = ProviderKind::OpenAi;
-    s.base_url = url;
+    let mut h = app_on_server(StartOptions::default(), &url);
     h.state_mut().chat_mut().api_key = TYPED_MARKER.into();
     h.state_mut().chat_mut().set_recording(true);
-    h.run_steps(2);
-    *h.state_mut().chat_input_mut() = "throw away the cup".into();
-    h.run_steps(1);
-    h.get_by_label("Send").click();
+    send_chat(&mut h, "throw away the cup");
     let wait = |h: &mut Harness<'static, BtApp>, what: &dyn Fn(&[ChatEntry]) -> bool| {
         for _ in 0..1000 {
             h.step();
@@ -158,10 +151,7 @@ fn secrets_child_app() {
     wait(&mut h, &|e| {
         e.iter().any(|x| matches!(x, ChatEntry::Accepted { .. }))
     });
-    h.get_by_value("ground truth").click();
-    h.run_steps(2);
-    h.get_by_label("VLM (model in chat settings)").click();
-    h.run_steps(2);
+    choose_vlm_perception(&mut h);
     h.get_by_label("▶ Play").click();
     wait(&mut h, &|e| {
         e.iter().any(|x| matches!(x, ChatEntry::Visual { .. }))

@@ -1,31 +1,16 @@
 //! The app's chat against a local OpenAI-compatible server: a reply becomes a verified tree version, a
 //! broken reply is shown with its reason and the tree stays, earlier versions can be restored.
 
+use super::support::app::{app_on_server, choose_vlm_perception, no_session, send_chat};
 use super::support::openai_server::{Reply, TestServer};
-use bt_builder::ui::{BtApp, ChatEntry, ProviderKind, StartOptions};
+use bt_builder::ui::{BtApp, ChatEntry, StartOptions};
 use egui_kittest::kittest::Queryable;
 use egui_kittest::Harness;
 
 const GOOD: &str = "Here is the plan.\n```python\n{\n    \"MAIN_SEQUENCE\": 'sequence {\n        action [PickUp, \"cup\", \"table\", \"table_area\"]\n        action [ThrowAway, \"cup\", \"trash_can\", \"trash_area\"]\n    }',\n    \"ULTIMATE_GOAL\": \"there are no cups on the table\"\n    \"WHERE_TO_CHECK_GOAL\": \"table_area\"\n}\n```";
 
 fn app(server: &TestServer) -> Harness<'static, BtApp> {
-    let mut h = Harness::builder()
-        .with_size([1600.0, 960.0])
-        .build_eframe(|cc| {
-            BtApp::new(
-                cc,
-                StartOptions {
-                    no_session: true,
-                    ..Default::default()
-                },
-            )
-        });
-    let s = h.state_mut().model_settings_mut();
-    s.provider = ProviderKind::OpenAi;
-    s.base_url = server.url();
-    s.model = "test-model".into();
-    h.run_steps(2);
-    h
+    app_on_server(no_session(), &server.url())
 }
 
 /// Frames until the chat has `n` entries matching `pred` (the call runs on its own thread).
@@ -38,13 +23,6 @@ fn until(h: &mut Harness<'static, BtApp>, pred: impl Fn(&[ChatEntry]) -> bool) {
         std::thread::sleep(std::time::Duration::from_millis(10));
     }
     panic!("the chat did not get there: {:?}", h.state().chat_entries());
-}
-
-fn send(h: &mut Harness<'static, BtApp>, text: &str) {
-    *h.state_mut().chat_input_mut() = text.into();
-    h.run_steps(1);
-    h.get_by_label("Send").click();
-    h.run_steps(1);
 }
 
 #[test]
@@ -69,7 +47,7 @@ fn a_reply_becomes_a_tree_version_and_a_broken_one_leaves_the_tree() {
     let before = h.state().document().text.clone();
     h.state_mut().chat_mut().api_key = "sk-MARKER-ui-chat-1234".into();
     h.state_mut().chat_mut().set_recording(true);
-    send(&mut h, "throw away the cup");
+    send_chat(&mut h, "throw away the cup");
     until(&mut h, |e| {
         e.iter().any(|x| matches!(x, ChatEntry::Accepted { .. }))
     });
@@ -97,7 +75,7 @@ fn a_reply_becomes_a_tree_version_and_a_broken_one_leaves_the_tree() {
     h.run_steps(2);
     h.get_by_label("v1");
     // Feedback the model cannot turn into a tree: the reason is shown, the tree stays.
-    send(&mut h, "also wipe the table afterwards");
+    send_chat(&mut h, "also wipe the table afterwards");
     until(&mut h, |e| {
         e.iter().any(|x| matches!(x, ChatEntry::Rejected(_)))
     });
@@ -125,7 +103,7 @@ fn an_unreachable_server_is_reported_in_the_chat() {
     let mut h = app(&server);
     h.state_mut().model_settings_mut().base_url = TestServer::closed_url();
     let before = h.state().document().text.clone();
-    send(&mut h, "throw away the cup");
+    send_chat(&mut h, "throw away the cup");
     until(&mut h, |e| {
         e.iter().any(|x| matches!(x, ChatEntry::Error(_)))
     });
@@ -154,10 +132,7 @@ fn with_vlm_perception_a_visual_check_shows_its_image_and_answer_and_decides_the
         Reply::completion(r#"{"answer": "yes", "reason": "the table top is empty"}"#)
     });
     let mut h = app(&server);
-    h.get_by_value("ground truth").click();
-    h.run_steps(2);
-    h.get_by_label("VLM (model in chat settings)").click();
-    h.run_steps(2);
+    choose_vlm_perception(&mut h);
     h.get_by_label("▶ Play").click();
     until(&mut h, |e| {
         e.iter().any(
@@ -218,27 +193,13 @@ fn a_model_that_never_says_yes_is_stopped_by_the_model_call_limit() {
         "root {\n    retry {\n        action [GoalCheck, \"there are no cups on the table\", \"table_area\"]\n    }\n}\n",
     )
     .unwrap();
-    let mut h = Harness::builder()
-        .with_size([1600.0, 960.0])
-        .build_eframe(|cc| {
-            BtApp::new(
-                cc,
-                StartOptions {
-                    no_session: true,
-                    tree: Some(tree.clone()),
-                    ..Default::default()
-                },
-            )
-        });
-    let s = h.state_mut().model_settings_mut();
-    s.provider = ProviderKind::OpenAi;
-    s.base_url = server.url();
-    s.max_model_calls = 2;
-    h.run_steps(2);
-    h.get_by_value("ground truth").click();
-    h.run_steps(2);
-    h.get_by_label("VLM (model in chat settings)").click();
-    h.run_steps(2);
+    let start = StartOptions {
+        tree: Some(tree.clone()),
+        ..no_session()
+    };
+    let mut h = app_on_server(start, &server.url());
+    h.state_mut().model_settings_mut().max_model_calls = 2;
+    choose_vlm_perception(&mut h);
     h.get_by_label("▶ Play").click();
     let mut why = None;
     for _ in 0..3000 {

@@ -1012,27 +1012,16 @@ fn visual_blocking(
     provider: Arc<Provider>,
     prompts: &PromptSet,
 ) -> Result<(Judgement, Evidence), String> {
-    use crate::render::{encode_png, OffscreenRenderer};
-    use crate::vision::{evidence, failure_message, judgement_of, request_for, IMAGE_SIZE};
+    use crate::render::OffscreenRenderer;
     use std::sync::{Mutex, OnceLock};
     static RENDERER: OnceLock<Mutex<Result<OffscreenRenderer, String>>> = OnceLock::new();
     let cell =
         RENDERER.get_or_init(|| Mutex::new(OffscreenRenderer::new().map_err(|e| e.to_string())));
-    let (w, h) = IMAGE_SIZE;
-    let rgba = {
-        let mut guard = cell.lock().map_err(|_| "the renderer is unavailable")?;
-        let r = guard
-            .as_mut()
-            .map_err(|e| format!("visual checks need a renderer for the camera image: {e}"))?;
-        r.render(&pending.scene, &pending.camera, w, h)
-            .map_err(|e| format!("rendering the head camera: {e}"))?
-    };
-    let png = encode_png(w, h, &rgba).map_err(|e| e.to_string())?;
-    let req = request_for(prompts, pending, &png);
-    let reply = crate::model::spawn(provider, req.clone(), false)
-        .wait()
-        .map_err(|e| failure_message(&pending.question.text, &e))?;
-    Ok((judgement_of(&reply.text), evidence(&req, png, &reply)))
+    let mut guard = cell.lock().map_err(|_| "the renderer is unavailable")?;
+    let renderer = guard
+        .as_mut()
+        .map_err(|e| format!("visual checks need a renderer for the camera image: {e}"))?;
+    crate::vision::ask_blocking(renderer, &provider, prompts, pending)
 }
 
 /// In the browser: renders the head camera through the app's wgpu device, reads it back without blocking

@@ -59,4 +59,4 @@ pub fn failure_message(question: &str, e: &ModelError) -> String {
 #[cfg(not(target_arch = "wasm32"))]
 mod native;
 #[cfg(not(target_arch = "wasm32"))]
-pub use native::VlmEvaluator;
+pub use native::{ask_blocking, VlmEvaluator};

@@ -5,7 +5,7 @@ use super::{evidence, failure_message, judgement_of, request_for, IMAGE_SIZE};
 use crate::model::{spawn, Provider};
 use crate::planner::PromptSet;
 use crate::render::{encode_png, OffscreenRenderer};
-use crate::sim::SimRun;
+use crate::sim::{Evidence, Judgement, PendingQuestion, SimRun};
 use std::sync::Arc;
 
 /// Answers a [`SimRun`]'s waiting visual checks with a VLM: renders the head camera, asks, feeds the
@@ -41,18 +41,30 @@ impl VlmEvaluator {
         let Some(pending) = run.waiting().cloned() else {
             return Ok(false);
         };
-        let (w, h) = IMAGE_SIZE;
-        let rgba = self
-            .renderer
-            .render(&pending.scene, &pending.camera, w, h)
-            .map_err(|e| format!("rendering the head camera: {e}"))?;
-        let png = encode_png(w, h, &rgba).map_err(|e| format!("encoding the camera image: {e}"))?;
-        let req = request_for(&self.prompts, &pending, &png);
         self.calls += 1;
-        let reply = spawn(self.provider.clone(), req.clone(), false)
-            .wait()
-            .map_err(|e| failure_message(&pending.question.text, &e))?;
-        let judgement = judgement_of(&reply.text);
-        Ok(run.answer(judgement, Some(evidence(&req, png, &reply))))
+        let (judgement, evidence) =
+            ask_blocking(&mut self.renderer, &self.provider, &self.prompts, &pending)?;
+        Ok(run.answer(judgement, Some(evidence)))
     }
+}
+
+/// One visual check, blocking the calling thread: renders `pending`'s head-camera view with `renderer`,
+/// asks the model with the self-prompt, and returns the judgement with its evidence. `Err` when the image
+/// cannot be rendered or the model cannot be asked. Shared by [`VlmEvaluator`] and the app's worker thread.
+pub fn ask_blocking(
+    renderer: &mut OffscreenRenderer,
+    provider: &Arc<Provider>,
+    prompts: &PromptSet,
+    pending: &PendingQuestion,
+) -> Result<(Judgement, Evidence), String> {
+    let (w, h) = IMAGE_SIZE;
+    let rgba = renderer
+        .render(&pending.scene, &pending.camera, w, h)
+        .map_err(|e| format!("rendering the head camera: {e}"))?;
+    let png = encode_png(w, h, &rgba).map_err(|e| format!("encoding the camera image: {e}"))?;
+    let req = request_for(prompts, pending, &png);
+    let reply = spawn(provider.clone(), req.clone(), false)
+        .wait()
+        .map_err(|e| failure_message(&pending.question.text, &e))?;
+    Ok((judgement_of(&reply.text), evidence(&req, png, &reply)))
 }

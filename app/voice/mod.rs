@@ -291,3 +291,20 @@ pub fn default_output() -> Box<dyn AudioOutput> {
         Box::new(WebOutput::new())
     }
 }
+
+/// Why `what` (voice input, read-aloud) cannot use `provider`, else `None`: no model server configured, or a
+/// replay recording (which has no audio). Shared by [`PushToTalk`] and [`Speaker`].
+pub(crate) fn server_unavailable(
+    provider: Option<&crate::model::Provider>,
+    what: &str,
+) -> Option<String> {
+    match provider {
+        None => Some(
+            "no model server configured: set a base URL and model in the model settings".into(),
+        ),
+        Some(crate::model::Provider::Replay(_)) => Some(format!(
+            "{what} needs a model server: a replay recording has no audio"
+        )),
+        Some(_) => None,
+    }
+}

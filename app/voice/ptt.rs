@@ -131,21 +131,8 @@ impl PushToTalk {
     /// Why pressing the button cannot work now, else `None`: no model server configured, a replay
     /// provider (no audio), or the input's own reason (no microphone, no browser support).
     pub fn unavailable(&self) -> Option<String> {
-        match self.provider.as_deref() {
-            None => {
-                return Some(
-                    "no model server configured: set a base URL and model in the model settings"
-                        .into(),
-                )
-            }
-            Some(Provider::Replay(_)) => {
-                return Some(
-                    "voice input needs a model server: a replay recording has no audio".into(),
-                )
-            }
-            Some(_) => {}
-        }
-        self.input.unavailable().map(|e| e.to_string())
+        super::server_unavailable(self.provider.as_deref(), "voice input")
+            .or_else(|| self.input.unavailable().map(|e| e.to_string()))
     }
 
     /// Where the machine is now.

@@ -121,21 +121,8 @@ impl Speaker {
     /// Why reading aloud cannot work now, else `None`: no model server, a replay provider, or the
     /// output's own reason (no audio output).
     pub fn unavailable(&self) -> Option<String> {
-        match self.provider.as_deref() {
-            None => {
-                return Some(
-                    "no model server configured: set a base URL and model in the model settings"
-                        .into(),
-                )
-            }
-            Some(Provider::Replay(_)) => {
-                return Some(
-                    "read-aloud needs a model server: a replay recording has no audio".into(),
-                )
-            }
-            Some(_) => {}
-        }
-        self.output.unavailable().map(|e| e.to_string())
+        super::server_unavailable(self.provider.as_deref(), "read-aloud")
+            .or_else(|| self.output.unavailable().map(|e| e.to_string()))
     }
 
     /// Where read-aloud is now.

@@ -6,6 +6,7 @@
 // Each test module uses only part of the helpers.
 #![allow(dead_code)]
 
+pub mod app;
 pub mod big_inputs;
 pub mod images;
 pub mod openai_server;
