@@ -263,12 +263,7 @@ impl<'t, 'o> Exporter<'t, 'o> {
                 message: "the tree has no main root".into(),
             });
         }
-        let mut roots = HashMap::new();
-        for &r in tree.roots() {
-            if let NodeKind::Root { name: Some(n) } = &tree.node(r).kind {
-                roots.entry(n.as_str()).or_insert(r);
-            }
-        }
+        let roots = tree.roots_by_name();
         let mut ex = Exporter {
             tree,
             opts,
@@ -1021,12 +1016,7 @@ fn check_loops_in_all(tree: &Tree) -> Result<(), ParseError> {
         NodeKind::Retry { attempts: c } if *c != Count::Exactly(0) => Some("RetryUntilSuccessful"),
         _ => None,
     };
-    let mut roots: HashMap<&str, NodeId> = HashMap::new();
-    for &r in tree.roots() {
-        if let NodeKind::Root { name: Some(n) } = &tree.node(r).kind {
-            roots.entry(n.as_str()).or_insert(r);
-        }
-    }
+    let roots = tree.roots_by_name();
     let target = |id: NodeId| match &tree.node(id).kind {
         NodeKind::Branch { reference } => roots.get(reference.as_str()).copied(),
         _ => None,

@@ -136,12 +136,7 @@ impl<'a> LineIndex<'a> {
 /// the tree (each root's subtree is measured once); references that form a cycle count as not deeper.
 pub(crate) fn too_deep(tree: &Tree) -> Option<NodeId> {
     let main = tree.main_root()?;
-    let mut roots: HashMap<&str, NodeId> = HashMap::new();
-    for &r in tree.roots() {
-        if let NodeKind::Root { name: Some(n) } = &tree.node(r).kind {
-            roots.entry(n.as_str()).or_insert(r);
-        }
-    }
+    let roots = tree.roots_by_name();
     let target = |id: NodeId| match &tree.node(id).kind {
         NodeKind::Branch { reference } => roots.get(reference.as_str()).copied(),
         _ => None,

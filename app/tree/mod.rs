@@ -126,6 +126,18 @@ impl Tree {
         &self.roots
     }
 
+    /// The named roots by name (the first of a duplicated name wins, as Mistreevous resolves a branch),
+    /// for following `branch [name]` references in time linear in the tree.
+    pub fn roots_by_name(&self) -> std::collections::HashMap<&str, NodeId> {
+        let mut roots = std::collections::HashMap::new();
+        for &r in &self.roots {
+            if let NodeKind::Root { name: Some(n) } = &self.node(r).kind {
+                roots.entry(n.as_str()).or_insert(r);
+            }
+        }
+        roots
+    }
+
     /// The unnamed main root, if any.
     pub fn main_root(&self) -> Option<NodeId> {
         self.roots
