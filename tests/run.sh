@@ -4,45 +4,10 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-# Mesa's lavapipe: a CPU Vulkan device, so the renderer's tests run without a GPU.
-if ! ls /usr/share/vulkan/icd.d/lvp_icd*.json >/dev/null 2>&1; then
-  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
-    apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends mesa-vulkan-drivers libvulkan1
-  else
-    echo "tests/run.sh: the rendering tests need Mesa's Vulkan drivers: sudo apt-get install -y mesa-vulkan-drivers libvulkan1" >&2
-    exit 1
-  fi
-fi
-
-# Xvfb: a real X display for the whole-window screenshot test.
-if ! command -v xvfb-run >/dev/null 2>&1; then
-  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
-    apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends xvfb xauth
-  else
-    echo "tests/run.sh: the window screenshot test needs Xvfb: sudo apt-get install -y xvfb xauth" >&2
-    exit 1
-  fi
-fi
-
-# ALSA headers: cpal (voice input and read-aloud) links alsa-sys, whose build needs them.
-if ! pkg-config --exists alsa 2>/dev/null; then
-  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
-    apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends libasound2-dev
-  else
-    echo "tests/run.sh: building cpal needs the ALSA headers: sudo apt-get install -y libasound2-dev" >&2
-    exit 1
-  fi
-fi
+# Every system package the build, the app and the tests need (the one list README command 1 and .ci/run use).
+bash .ci/setup.sh
 
 # Mistreevous (npm), the reference for MDSL parsing and execution semantics.
-if ! command -v node >/dev/null 2>&1 || ! command -v npm >/dev/null 2>&1; then
-  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
-    apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends nodejs npm
-  else
-    echo "tests/run.sh: node and npm are required: sudo apt-get install -y nodejs npm" >&2
-    exit 1
-  fi
-fi
 if [ ! -d tests/conformance/node_modules/mistreevous ]; then
   (cd tests/conformance && npm install --no-audit --no-fund --loglevel=error)
 fi
