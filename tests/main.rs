@@ -6,6 +6,7 @@ mod cli;
 mod conformance;
 mod crash;
 mod edit;
+mod eval;
 mod exec;
 mod fuzz_corpus;
 mod json_format;

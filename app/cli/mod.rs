@@ -5,6 +5,7 @@
 
 mod check;
 mod convert;
+mod eval;
 mod load;
 mod plan;
 mod prompt;
@@ -189,6 +190,12 @@ pub enum Command {
         #[arg(long)]
         no_stream: bool,
     },
+    /// Evaluate a model on an instruction suite in the simulator (the paper's Table III at scale): plan
+    /// afresh per trial, run, judge, store each trial as it finishes (a rerun resumes), report.
+    ///
+    /// Also `eval compare DIR_A DIR_B` and `eval merge DIR... --out DIR`. Exit status: 0 when every trial
+    /// met every criterion, 1 otherwise, 2 when an input cannot be read or trials were left undone.
+    Eval(eval::EvalCommand),
     /// Render the simulated scene to a PNG, from the robot's head camera or an overview, optionally after
     /// running a tree for some ticks. Works without a GPU (Mesa's lavapipe).
     Render {
@@ -320,6 +327,7 @@ pub fn main() -> i32 {
             record,
             stream: !no_stream,
         }),
+        Some(Command::Eval(e)) => eval::run(e),
         Some(Command::Render {
             scene,
             tree,
