@@ -15,6 +15,7 @@ mod model;
 mod model_faults;
 mod planner;
 mod properties;
+mod published;
 mod render;
 mod robot;
 mod scenarios;

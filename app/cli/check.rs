@@ -22,7 +22,9 @@ pub fn run(tree: &Path, scene_dir: &Path, as_json: bool) -> i32 {
             return EXIT_UNREADABLE;
         }
     };
-    let env_file = scene_dir.join("environment.json");
+    let env_file = crate::scene::find_scene_files(scene_dir)
+        .map(|f| f.environment)
+        .unwrap_or_else(|_| scene_dir.join(crate::scene::ENVIRONMENT_FILE));
     let scene_findings = validate(&scene.environment);
     let tree_findings = verify(&loaded.tree, &scene.actions, &scene.environment);
     let mut errors = 0;

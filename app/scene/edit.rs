@@ -896,3 +896,24 @@ pub fn hidden_value_text(value: &Value) -> String {
         other => other.to_string(),
     }
 }
+
+// ---------------------------------------------------------------------------------------------------
+// The derived world
+
+/// Writes the derived default world ([`crate::scene::derive_simulation`]) into the environment as an
+/// explicit `simulation` block, to edit from there (poses, hidden properties such as liquid in a cup).
+/// The simulator runs the same world before and after. Refuses when the file already has a block.
+pub fn write_derived_simulation(env: &mut Environment) -> Result<(), String> {
+    if env.simulation.is_some() {
+        return Err(
+            "the environment already has a simulation block; the derived world is only used without one"
+                .into(),
+        );
+    }
+    transact(env, |env| {
+        let sim = super::derive::derive_simulation(env);
+        env.simulation = Some(Entry::Valid(sim));
+        env.simulation_nested = false;
+        Ok(())
+    })
+}

@@ -8,9 +8,16 @@
 //! scenes/<name>/trees/*.mdsl       behavior trees for the scene
 //! ```
 //!
+//! A folder holding the paper's published files under their own names (`environment_data_sample.json`,
+//! `node_definitions_sample.json5`) is a scene too: without `environment.json` the environment is the
+//! folder's one `*.json` file (other than `experiment.json`), and without `actions.json5` the definitions
+//! are its one `*.json5` file ([`pick_scene_file`]). Two candidates are an error naming them. Without a
+//! `simulation` block the simulator derives a default world from the environment ([`derive_world`]).
+//!
 //! Parsing works from `&str` everywhere (so the core builds for `wasm32-unknown-unknown`); only
 //! [`Scene::load_dir`], [`Environment::load`] and [`Environment::save`] touch the filesystem, natively.
 
+mod derive;
 mod edit;
 mod environment;
 #[cfg(not(target_arch = "wasm32"))]
@@ -21,6 +28,10 @@ mod relation;
 mod simulation;
 mod validate;
 
+pub use derive::{
+    default_asset_body, default_object_body, derive_simulation, derive_world, DefaultBody,
+    DerivedWorld, ASSET_GAP, CURRENT_LOC, EDGE_MARGIN, OBJECT_GAP, STAND_OFF,
+};
 pub use edit::*;
 pub use environment::{
     AssetList, Catalog, Environment, Location, Metadata, RelationList, Situation, ENVIRONMENT_KEY,
@@ -48,6 +59,15 @@ pub enum SceneError {
         /// The system's message.
         message: String,
     },
+    /// A scene folder has several files that could each be its environment (or its definitions).
+    Ambiguous {
+        /// The folder.
+        dir: String,
+        /// What could not be told apart: `environment` or `node definitions`.
+        what: String,
+        /// The candidate file names, sorted.
+        candidates: Vec<String>,
+    },
     /// A file's text is malformed.
     Parse {
         /// The file concerned, when it came from one.
@@ -61,6 +81,23 @@ impl fmt::Display for SceneError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             SceneError::Io { path, message } => write!(f, "{path}: {message}"),
+            SceneError::Ambiguous {
+                dir,
+                what,
+                candidates,
+            } => {
+                let (name, ext) = if what == "environment" {
+                    (ENVIRONMENT_FILE, "json")
+                } else {
+                    (ACTIONS_FILE, "json5")
+                };
+                write!(
+                    f,
+                    "{dir}: cannot tell which file holds the {what}: {} all could; name the right one {name} \
+                     or keep only one *.{ext} file in the folder",
+                    candidates.join(", ")
+                )
+            }
             SceneError::Parse {
                 file: Some(file),
                 error,
@@ -79,6 +116,144 @@ pub struct TreeFile {
     pub name: String,
     /// The MDSL text.
     pub text: String,
+}
+
+/// The environment file's name in a scene folder (preferred over any other `*.json` file).
+pub const ENVIRONMENT_FILE: &str = "environment.json";
+/// The node-definition file's name in a scene folder (preferred over any other `*.json5` file).
+pub const ACTIONS_FILE: &str = "actions.json5";
+/// The experiment's criteria in a scene folder; never taken for the environment.
+pub const EXPERIMENT_FILE: &str = "experiment.json";
+
+/// The two files a scene folder is found by.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SceneFileKind {
+    /// The environment JSON.
+    Environment,
+    /// The node-definition JSON5.
+    Actions,
+}
+
+impl SceneFileKind {
+    /// The name the file has in this project's scene folders.
+    pub fn preferred(self) -> &'static str {
+        match self {
+            SceneFileKind::Environment => ENVIRONMENT_FILE,
+            SceneFileKind::Actions => ACTIONS_FILE,
+        }
+    }
+
+    /// The extension a file of this kind has, without the dot.
+    pub fn extension(self) -> &'static str {
+        match self {
+            SceneFileKind::Environment => "json",
+            SceneFileKind::Actions => "json5",
+        }
+    }
+
+    /// What the file holds, for messages.
+    pub fn what(self) -> &'static str {
+        match self {
+            SceneFileKind::Environment => "environment",
+            SceneFileKind::Actions => "node definitions",
+        }
+    }
+}
+
+/// Which of a folder's file names (top level, names only) is the scene's file of `kind`: the preferred
+/// name ([`SceneFileKind::preferred`]) when present, else the one name with the kind's extension
+/// (case-insensitive; hidden files and `experiment.json` never count). `Ok(None)` when there is none,
+/// `Err(candidates)` (sorted) when there are several.
+pub fn pick_scene_file<S: AsRef<str>>(
+    names: &[S],
+    kind: SceneFileKind,
+) -> Result<Option<usize>, Vec<String>> {
+    if let Some(i) = names.iter().position(|n| n.as_ref() == kind.preferred()) {
+        return Ok(Some(i));
+    }
+    let suffix = format!(".{}", kind.extension());
+    let found: Vec<usize> = (0..names.len())
+        .filter(|&i| {
+            let n = names[i].as_ref();
+            let lower = n.to_ascii_lowercase();
+            !n.starts_with('.') && lower.ends_with(&suffix) && lower != EXPERIMENT_FILE
+        })
+        .collect();
+    match found.len() {
+        0 => Ok(None),
+        1 => Ok(Some(found[0])),
+        _ => {
+            let mut c: Vec<String> = found
+                .iter()
+                .map(|&i| names[i].as_ref().to_string())
+                .collect();
+            c.sort();
+            Err(c)
+        }
+    }
+}
+
+/// Whether `text` reads as an environment file: a JSON object with one of the paper's sections, the
+/// `"environment"` wrapper or a `"simulation"` block at the top (used to tell environments from trees and
+/// recordings among files opened together in the browser).
+pub fn looks_like_environment(text: &str) -> bool {
+    match serde_json::from_str::<serde_json::Value>(text) {
+        Ok(serde_json::Value::Object(m)) => {
+            m.contains_key(ENVIRONMENT_KEY)
+                || m.contains_key(SIMULATION_KEY)
+                || SECTIONS.iter().any(|k| m.contains_key(*k))
+        }
+        _ => false,
+    }
+}
+
+/// Where a scene folder's environment and node definitions are.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SceneFiles {
+    /// The environment JSON.
+    pub environment: std::path::PathBuf,
+    /// The node-definition JSON5.
+    pub actions: std::path::PathBuf,
+}
+
+/// Finds a scene folder's two files ([`pick_scene_file`] over the folder's top-level files). A folder that
+/// cannot be listed gives the usual names, so reading them reports the folder's problem.
+#[cfg(not(target_arch = "wasm32"))]
+pub fn find_scene_files(dir: impl AsRef<std::path::Path>) -> Result<SceneFiles, SceneError> {
+    let dir = dir.as_ref();
+    let listed: Option<Vec<String>> = std::fs::read_dir(dir).ok().map(|entries| {
+        entries
+            .flatten()
+            .filter(|e| e.path().is_file())
+            .filter_map(|e| e.file_name().to_str().map(str::to_string))
+            .collect()
+    });
+    let find = |kind: SceneFileKind| -> Result<std::path::PathBuf, SceneError> {
+        let preferred = dir.join(kind.preferred());
+        let Some(names) = &listed else {
+            return Ok(preferred);
+        };
+        match pick_scene_file(names, kind) {
+            Ok(Some(i)) => Ok(dir.join(&names[i])),
+            Ok(None) => Err(SceneError::Io {
+                path: preferred.display().to_string(),
+                message: format!(
+                    "no such file, and the folder has no other *.{} file to use as its {}",
+                    kind.extension(),
+                    kind.what()
+                ),
+            }),
+            Err(candidates) => Err(SceneError::Ambiguous {
+                dir: dir.display().to_string(),
+                what: kind.what().to_string(),
+                candidates,
+            }),
+        }
+    };
+    Ok(SceneFiles {
+        environment: find(SceneFileKind::Environment)?,
+        actions: find(SceneFileKind::Actions)?,
+    })
 }
 
 /// A scene: its environment, the robot's action definitions, and its trees.
@@ -118,8 +293,8 @@ impl Scene {
         })
     }
 
-    /// Loads a scene folder: `environment.json`, `actions.json5` and every `trees/*.mdsl` (the trees
-    /// folder is optional).
+    /// Loads a scene folder: its environment and node-definition files ([`find_scene_files`]) and every
+    /// `trees/*.mdsl` (the trees folder is optional).
     #[cfg(not(target_arch = "wasm32"))]
     pub fn load_dir(dir: impl AsRef<std::path::Path>) -> Result<Scene, SceneError> {
         let dir = dir.as_ref();
@@ -129,8 +304,8 @@ impl Scene {
                 message: e.to_string(),
             })
         };
-        let env_path = dir.join("environment.json");
-        let act_path = dir.join("actions.json5");
+        let files = find_scene_files(dir)?;
+        let (env_path, act_path) = (files.environment, files.actions);
         let environment =
             Environment::from_json_str(&read(env_path.clone())?).map_err(|error| {
                 SceneError::Parse {

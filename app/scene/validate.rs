@@ -249,6 +249,15 @@ pub fn validate(env: &Environment) -> Vec<SceneFinding> {
                 format!("expected an object, found {}", json::type_name(v)),
             ),
         }
+    } else {
+        // No simulation block: the simulator derives the world; report what is wrong with its layout.
+        for (path, message) in super::derive::derive_world(env).notes {
+            out.0.push(SceneFinding {
+                severity: Severity::Warning,
+                path,
+                message,
+            });
+        }
     }
     out.0
 }

@@ -3,9 +3,13 @@
 //! Trees name hardware-agnostic actions (`PickUp`); this file says how one robot performs each as a
 //! sequence of steps (FIND, LOOK, NAVIGATION, BRING, GRASP, PICK, RELEASE, POUR, ...), as in the paper's
 //! appendix table. Retargeting trees to other hardware means another URDF and another mapping.
+//!
+//! A mapping names a node's arguments `@name`; [`resolve_arg`] finds the argument even when a node
+//! definition calls it otherwise (by alias, role or position), so one mapping serves the paper's published
+//! definitions and this project's.
 
-use crate::actions::Definition;
-use crate::scene::JsonPath;
+use crate::actions::{ArgRole, Definition};
+use crate::scene::{JsonPath, CURRENT_LOC};
 use crate::tree::{Arg, Call};
 use serde_json::{Map, Value};
 use std::collections::BTreeMap;
@@ -381,8 +385,12 @@ impl SkillMap {
         })
     }
 
-    /// The steps that perform `call`, with `@arguments` filled in from the call by the definition's
-    /// argument names. `None` when this robot has no mapping for the node.
+    /// The steps that perform `call`, with `@arguments` filled in from the call ([`resolve_arg`] says
+    /// which argument a mapping's `@name` is). `None` when this robot has no mapping for the node.
+    ///
+    /// `current_loc` (the paper's "where the robot already is") is no place to go: a `NAVIGATION` to it,
+    /// a `LOOK` at it and a `CONDITION` `at(current_loc)` are left out, so `GoalCheck [..., "current_loc"]`
+    /// checks from where the robot stands, looking where it looked last.
     pub fn expand(
         &self,
         def: Option<&Definition>,
@@ -402,6 +410,19 @@ impl SkillMap {
                 };
                 params.insert(k.clone(), value);
             }
+            let here = |key: &str| params.get(key).and_then(Value::as_str) == Some(CURRENT_LOC);
+            let stays = match spec.kind {
+                StepKind::Navigation => here("to"),
+                StepKind::Look => here("at"),
+                StepKind::Condition => {
+                    params.get("check").and_then(Value::as_str)
+                        == Some(format!("at({CURRENT_LOC})").as_str())
+                }
+                _ => false,
+            };
+            if stays {
+                continue;
+            }
             out.push(Step {
                 kind: spec.kind,
                 params,
@@ -411,28 +432,100 @@ impl SkillMap {
     }
 }
 
+/// Names a robot mapping may use for one argument whatever the node definition calls it: the paper's
+/// published `GoalCheck` has `@what_to_check` and `@where_to_check`, this project's `@ultimate_goal` and
+/// `@where_to_check_goal`. A mapping's `@name` in one group addresses the definition's argument named by
+/// any name of the same group.
+pub const ARG_ALIASES: [&[&str]; 3] = [
+    &[
+        "ultimate_goal",
+        "what_to_check",
+        "what_to_check_goal",
+        "goal",
+    ],
+    &["where_to_check_goal", "where_to_check", "where"],
+    &["true_situation", "situation", "what_to_see"],
+];
+
+/// Which argument of `def` a robot mapping's `@name` (without `@`) addresses, as an index into the call's
+/// arguments, tried in this order:
+///
+/// 1. the argument of that name;
+/// 2. `@1`, `@2`, ...: the argument at that position (1-based);
+/// 3. an alias ([`ARG_ALIASES`]): `@ultimate_goal` is `@what_to_check` when the definition has that;
+/// 4. its role ([`ArgRole::infer`] of the name: object, asset, location or text): the definition's one
+///    argument of that role (`@location` is `@where` when that is its only location argument).
+///
+/// Two arguments of the role, or none, is an error that names the definition's arguments.
+pub fn resolve_arg(name: &str, def: &Definition) -> Result<usize, String> {
+    if let Some(i) = def.arg_index(name) {
+        return Ok(i);
+    }
+    if !name.is_empty() && name.chars().all(|c| c.is_ascii_digit()) {
+        return match name.parse::<usize>() {
+            Ok(n) if n >= 1 && n <= def.args.len() => Ok(n - 1),
+            _ => Err(format!(
+                "the mapping uses @{name}, but {} has {} argument{}",
+                def.signature(),
+                def.args.len(),
+                if def.args.len() == 1 { "" } else { "s" }
+            )),
+        };
+    }
+    if let Some(group) = ARG_ALIASES.iter().find(|g| g.contains(&name)) {
+        if let Some(i) = def
+            .args
+            .iter()
+            .position(|a| group.contains(&a.name.as_str()))
+        {
+            return Ok(i);
+        }
+    }
+    let role = ArgRole::infer(name);
+    let same: Vec<usize> = (0..def.args.len())
+        .filter(|&i| def.args[i].role == role)
+        .collect();
+    match same.as_slice() {
+        [i] => Ok(*i),
+        [] => Err(format!(
+            "the mapping uses @{name}, which is not an argument of {} (and it has no {role} argument)",
+            def.signature()
+        )),
+        several => Err(format!(
+            "the mapping uses @{name}, which is not an argument of {}, and it has {} {role} arguments ({}); \
+             write the argument's name or its position (@1, @2, ...)",
+            def.signature(),
+            several.len(),
+            several
+                .iter()
+                .map(|&i| format!("@{}", def.args[i].name))
+                .collect::<Vec<_>>()
+                .join(", ")
+        )),
+    }
+}
+
 /// Fills `@name` references in a mapping string from the call's arguments: a string that is exactly one
 /// reference takes the argument's value (number, text, ...); references inside text are replaced by the
 /// argument's text, as in `holding(@object)`.
 fn substitute(text: &str, def: Option<&Definition>, call: &Call) -> Result<Value, String> {
     let arg_value = |name: &str| -> Result<&Arg, String> {
-        let d = def.ok_or_else(|| {
-            format!(
-                "{}: the mapping uses @{name} but the node has no definition",
-                call.name
-            )
-        })?;
-        let i = d.arg_index(name).ok_or_else(|| {
-            format!(
-                "{}: the mapping uses @{name}, which is not an argument of {}",
-                call.name,
-                d.signature()
-            )
-        })?;
+        let Some(d) = def else {
+            // Without a definition only positions mean anything.
+            let n = name.parse::<usize>().ok().filter(|&n| n >= 1);
+            return n.and_then(|n| call.args.get(n - 1)).ok_or_else(|| {
+                format!(
+                    "{}: the mapping uses @{name} but the node has no definition",
+                    call.name
+                )
+            });
+        };
+        let i = resolve_arg(name, d).map_err(|e| format!("{}: {e}", call.name))?;
         call.args.get(i).ok_or_else(|| {
             format!(
-                "{} needs argument @{name} (argument {} of {})",
+                "{} needs argument @{} (argument {} of {})",
                 call.name,
+                d.args[i].name,
                 i + 1,
                 d.signature()
             )

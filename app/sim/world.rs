@@ -313,7 +313,8 @@ fn container_colliders(shape: BodyShape) -> Vec<ColliderBuilder> {
 }
 
 impl World {
-    /// Builds the world from an environment's simulation extension and a robot model.
+    /// Builds the world from an environment's simulation extension (or, when the file has none, the
+    /// default world derived from its sections: [`Environment::effective_sim`]) and a robot model.
     ///
     /// Assets get fixed bodies (containers are marked `"kind": "container"` in the extension), instances
     /// dynamic ones standing where the file puts them, the robot a kinematic base at its start.
@@ -323,9 +324,11 @@ impl World {
         skills: &SkillMap,
     ) -> Result<World, WorldError> {
         let tool_link = skills.tool_link.as_str();
-        let sim = env.sim().ok_or_else(|| {
-            WorldError("the scene has no simulation extension ('simulation' key)".into())
+        // Without a simulation block the world is derived from the environment alone (app/scene/derive.rs).
+        let sim = env.effective_sim().ok_or_else(|| {
+            WorldError("the scene's simulation block ('simulation' key) is not an object".into())
         })?;
+        let sim: &crate::scene::Simulation = &sim;
         let mut physics = PhysicsWorld::new();
         physics.gravity = Vector::new(0.0, 0.0, -9.81);
         physics.integration_parameters.dt = PHYSICS_DT as f32;

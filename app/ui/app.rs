@@ -621,6 +621,14 @@ impl BtApp {
             Pending::Open(p) => {
                 if p.is_dir() {
                     self.open_scene(p);
+                } else if is_scene_file(&p) {
+                    // A scene's environment or node-definition file (dropped, say): open its folder.
+                    let dir = p
+                        .parent()
+                        .filter(|d| !d.as_os_str().is_empty())
+                        .map(std::path::Path::to_path_buf)
+                        .unwrap_or_else(|| PathBuf::from("."));
+                    self.open_scene(dir);
                 } else {
                     self.open_tree(p);
                 }
@@ -1114,6 +1122,23 @@ impl BtApp {
             ctx.send_viewport_cmd(egui::ViewportCommand::Close);
         }
         ctx.request_repaint();
+    }
+}
+
+/// Whether `p` is a scene file rather than a tree: a `.json5` node-definition file, or a `.json` file that
+/// reads as an environment ([`crate::scene::looks_like_environment`]).
+#[cfg(not(target_arch = "wasm32"))]
+fn is_scene_file(p: &std::path::Path) -> bool {
+    match p
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+    {
+        Some(e) if e == "json5" => true,
+        Some(e) if e == "json" => {
+            std::fs::read_to_string(p).is_ok_and(|t| crate::scene::looks_like_environment(&t))
+        }
+        _ => false,
     }
 }
 

@@ -152,6 +152,9 @@ pub fn show(
         section(ui, state, &findings, Section::Locations, env, &mut edits);
         section(ui, state, &findings, Section::Objects, env, &mut edits);
         section(ui, state, &findings, Section::Assets, env, &mut edits);
+        if env.derives_world() {
+            derived_world(ui, env, &mut edits);
+        }
     }
     let mut done = Vec::new();
     for p in edits.0 {
@@ -711,6 +714,90 @@ fn hidden_properties(
             },
         );
     }
+}
+
+/// The world the simulator derives when the file has no `simulation` block (see
+/// [`crate::scene::derive_world`]), read-only, with a button that writes it into the file to edit.
+fn derived_world(ui: &mut egui::Ui, env: &Environment, edits: &mut Edits) {
+    let sim = scene::derive_simulation(env);
+    let assets: Vec<(&str, &scene::Body)> = sim
+        .assets
+        .iter()
+        .flat_map(|m| m.iter())
+        .filter_map(|(k, e)| e.valid().map(|b| (k, b)))
+        .collect();
+    let instances: Vec<(&str, &scene::Instance)> = sim
+        .instances
+        .iter()
+        .flat_map(|m| m.iter())
+        .filter_map(|(k, e)| e.valid().map(|i| (k, i)))
+        .collect();
+    let fmt3 = |p: Option<[f64; 3]>| {
+        p.map(|p| format!("({:.2}, {:.2}, {:.2})", p[0], p[1], p[2]))
+            .unwrap_or_else(|| "?".into())
+    };
+    egui::CollapsingHeader::new(format!(
+        "Derived world ({} assets, {} objects)",
+        assets.len(),
+        instances.len()
+    ))
+    .id_salt("scene_derived_world")
+    .default_open(false)
+    .show(ui, |ui| {
+        ui.weak(
+            "The file has no simulation block, so the simulator derives this world from the sections \
+             above: assets in front of their locations, one empty, clean instance per object name.",
+        );
+        for (name, b) in &assets {
+            let kind = if b.extra.get("kind").and_then(Value::as_str) == Some("container") {
+                "container"
+            } else {
+                "surface"
+            };
+            let size = b
+                .size
+                .map(|s| format!("{:.2} × {:.2} × {:.2} m", s[0], s[1], s[2]))
+                .unwrap_or_default();
+            ui.label(format!(
+                "{name}: {} {kind}, {size}, at {}",
+                b.shape.as_ref().map(|s| s.name()).unwrap_or("box"),
+                fmt3(b.position)
+            ));
+        }
+        for (name, i) in &instances {
+            ui.label(format!(
+                "{name} ({}): {} {} at {}",
+                i.type_name.as_deref().unwrap_or("?"),
+                i.state.as_ref().map(|s| s.name()).unwrap_or("on_something"),
+                i.asset.as_deref().unwrap_or("?"),
+                fmt3(i.body.position)
+            ));
+        }
+        if let Some(r) = sim.robot_start() {
+            ui.label(format!(
+                "robot starts at {}{}",
+                r.location.as_deref().unwrap_or("the origin"),
+                r.holding
+                    .as_deref()
+                    .map(|h| format!(", holding {h}"))
+                    .unwrap_or_default()
+            ));
+        }
+        if ui
+            .button("Write derived world as simulation block")
+            .on_hover_text(
+                "Adds this world to the environment as an explicit simulation block, to edit poses \
+                 and hidden properties (such as liquid in a cup); the run does not change",
+            )
+            .clicked()
+        {
+            edits.push(
+                Section::Objects,
+                "Wrote the derived world as a simulation block".into(),
+                scene::write_derived_simulation,
+            );
+        }
+    });
 }
 
 const STATES: [ObjectState; 5] = [

@@ -102,7 +102,8 @@ impl BtApp {
         if ui
             .button("Open files…")
             .on_hover_text(
-                "A tree (.mdsl, .json, .xml), scene files (environment.json, actions.json5, trees) or a \
+                "A tree (.mdsl, .json, .xml), a scene folder's files (environment.json and actions.json5, \
+                 or the paper's environment_data_*.json and node_definitions_*.json5, with trees) or a \
                  model recording (.json) for the chat's replay provider. Files can also be dropped on the page.",
             )
             .clicked()
@@ -235,9 +236,15 @@ impl BtApp {
 
     /// Opens files that came from the browser: a recording goes to the chat's replay provider, scene
     /// files make a new scene (missing parts are kept from the current one), a tree replaces the tree.
+    ///
+    /// A folder's files opened together are a scene as on the desktop: the environment is
+    /// `environment.json`, else the one JSON file that reads as an environment (the paper's
+    /// `environment_data_sample.json`), the definitions `actions.json5`, else the one JSON5 file; two
+    /// candidates leave everything as it was and say which files could not be told apart.
     fn open_web_files(&mut self, files: Vec<(String, Vec<u8>)>) {
-        let mut environment = None;
-        let mut actions = None;
+        use crate::scene::{pick_scene_file, SceneFileKind};
+        let mut environments: Vec<(String, String)> = Vec::new();
+        let mut definitions: Vec<(String, String)> = Vec::new();
         let mut trees: Vec<(String, String)> = Vec::new();
         let mut notes = Vec::new();
         for (name, bytes) in files {
@@ -250,7 +257,7 @@ impl BtApp {
             };
             let lower = name.to_ascii_lowercase();
             if lower.ends_with(".json5") {
-                actions = Some((name, text));
+                definitions.push((name, text));
             } else if lower.ends_with(".json") {
                 let value: Option<serde_json::Value> = serde_json::from_str(&text).ok();
                 if value.as_ref().is_some_and(|v| v.get("exchanges").is_some()) {
@@ -262,8 +269,14 @@ impl BtApp {
                         }
                         Err(e) => notes.push(format!("{name}: {e}")),
                     }
-                } else if crate::scene::Environment::from_json_str(&text).is_ok() {
-                    environment = Some((name, text));
+                } else if lower == crate::scene::EXPERIMENT_FILE {
+                    notes.push(format!(
+                        "{name}: the experiment's criteria are used by `run` only"
+                    ));
+                } else if name == crate::scene::ENVIRONMENT_FILE
+                    || crate::scene::looks_like_environment(&text)
+                {
+                    environments.push((name, text));
                 } else {
                     trees.push((name, text));
                 }
@@ -271,13 +284,36 @@ impl BtApp {
                 trees.push((name, text));
             }
         }
-        if environment.is_some() || actions.is_some() {
-            self.open_uploaded_scene(environment, actions, &trees, &mut notes);
-        } else if let Some((name, text)) = trees.first() {
-            match self.open_tree_text(name, text) {
-                Ok(()) => self.doc.mark_saved(),
-                Err(e) => notes.push(e),
+        let mut pick = |found: &[(String, String)], kind: SceneFileKind| {
+            let names: Vec<&str> = found.iter().map(|(n, _)| n.as_str()).collect();
+            match pick_scene_file(&names, kind) {
+                Ok(i) => Ok(i.map(|i| found[i].clone())),
+                Err(candidates) => {
+                    notes.push(format!(
+                        "cannot tell which file holds the {}: {} all could; open only one (or name it {})",
+                        kind.what(),
+                        candidates.join(", "),
+                        kind.preferred()
+                    ));
+                    Err(())
+                }
             }
+        };
+        let environment = pick(&environments, SceneFileKind::Environment);
+        let actions = pick(&definitions, SceneFileKind::Actions);
+        match (environment, actions) {
+            (Ok(environment), Ok(actions)) if environment.is_some() || actions.is_some() => {
+                self.open_uploaded_scene(environment, actions, &trees, &mut notes);
+            }
+            (Ok(_), Ok(_)) => {
+                if let Some((name, text)) = trees.first() {
+                    match self.open_tree_text(name, text) {
+                        Ok(()) => self.doc.mark_saved(),
+                        Err(e) => notes.push(e),
+                    }
+                }
+            }
+            _ => {}
         }
         if !notes.is_empty() {
             self.status = notes.join("; ");
