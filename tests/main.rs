@@ -23,6 +23,7 @@ mod scene;
 mod scene_edit;
 mod secrets;
 mod sim;
+mod situation;
 mod support;
 mod ui_app;
 mod ui_chat;

@@ -7,6 +7,7 @@
 mod experiment;
 mod perception;
 mod run;
+mod situation;
 mod skills;
 mod steps;
 mod view;
@@ -19,8 +20,12 @@ pub use perception::{
     Deferred, GroundTruth, Judgement, Misjudging, PendingQuestion, Perception, Question, Scripted,
 };
 pub use run::{
-    Deed, Evidence, Limit, Limits, Outcome, Setup, SimEvent, SimRun, VisualRecord, CAFE_BOT_SKILLS,
+    Deed, Evidence, Limit, Limits, Outcome, Setup, SimEvent, SimNote, SimRun, VisualRecord, CAFE_BOT_SKILLS,
     CAFE_BOT_URDF, PHYSICS_PER_TICK, TICK_DT,
+};
+pub use situation::{
+    resolve as resolve_situation, Arm, BringFrame, BringPose, Defaults, Hand, MotionMap, Resolved,
+    Target,
 };
 pub use skills::{NamedPose, SkillError, SkillMap, Step, StepKind, StepSpec};
 pub use steps::{ActionRun, Progress, StepEvent, FIND_RANGE, GRASP_TOLERANCE};

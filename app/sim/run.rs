@@ -2,6 +2,7 @@
 //! and simulated time advances by a fixed amount between ticks. Same scene, tree and seed: same trace.
 
 use super::perception::{GroundTruth, Judgement, PendingQuestion, Perception, Question};
+use super::situation::MotionMap;
 use super::skills::SkillMap;
 use super::steps::{ActionRun, Context, Progress};
 use super::world::{World, WorldError};
@@ -30,6 +31,8 @@ pub struct Setup {
     pub skills: Arc<SkillMap>,
     /// The robot model.
     pub robot: Arc<RobotModel>,
+    /// The robot's arms and the defaults of the environment's situation fields (from the skills file).
+    pub motion: Arc<MotionMap>,
 }
 
 /// Something the simulator did, for the trace and the UI.
@@ -49,6 +52,17 @@ pub struct SimEvent {
     pub what: String,
     /// Details: a failure's reason, the object found, the perception's reason.
     pub detail: String,
+    /// Motion facts of a finished motion step (see [`super::StepEvent::motion`]).
+    pub motion: Option<serde_json::Value>,
+}
+
+/// A situation value the run could not use, reported once per run.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SimNote {
+    /// The tick it was first met in.
+    pub tick: u64,
+    /// The sentence, naming where the value is.
+    pub text: String,
 }
 
 /// A record of what an action did to which object, for the experiment's criteria.
@@ -82,6 +96,8 @@ struct SimLeaves {
     waiting_run: Option<InstanceId>,
     /// Visual checks answered from outside, with their evidence.
     visual: Vec<VisualRecord>,
+    /// Situation values that could not be used, each once.
+    notes: Vec<SimNote>,
 }
 
 /// What an outside evaluator (a VLM) saw and said for one visual check; kept for the trace and the chat.
@@ -138,7 +154,13 @@ impl SimLeaves {
                     step: e.step,
                     what: e.what,
                     detail: e.detail,
+                    motion: e.motion,
                 });
+            }
+            for text in run.notes.drain(..) {
+                if !self.notes.iter().any(|n| n.text == text) {
+                    self.notes.push(SimNote { tick, text });
+                }
             }
         }
     }
@@ -149,6 +171,7 @@ impl SimLeaves {
             env: &self.setup.env,
             skills: &self.setup.skills,
             perception: self.perception.as_mut(),
+            motion: &self.setup.motion,
         };
         let p = run.poll(&mut self.world, &mut ctx);
         self.flush(id);
@@ -188,6 +211,7 @@ impl SimLeaves {
                             env: &self.setup.env,
                             skills: &self.setup.skills,
                             perception: self.perception.as_mut(),
+                            motion: &self.setup.motion,
                         };
                         run.advance(&mut self.world, &mut ctx);
                     }
@@ -308,6 +332,7 @@ impl Leaves for SimLeaves {
                 "perceived no".into()
             },
             detail: reason.clone(),
+            motion: None,
         });
         self.conditions.push((text, yes, reason));
         self.deeds.push(Deed {
@@ -433,6 +458,7 @@ impl SimRun {
                 mid_tick: false,
                 waiting_run: None,
                 visual: Vec::new(),
+                notes: Vec::new(),
             },
             exec_events: Vec::new(),
             errors: Vec::new(),
@@ -578,6 +604,12 @@ impl SimRun {
         &self.leaves.deeds
     }
 
+    /// Situation values the run could not use ("TODO", `{find_result}` where nothing was found, members
+    /// this robot does not read), each reported once, in the order they were met.
+    pub fn notes(&self) -> &[SimNote] {
+        &self.leaves.notes
+    }
+
     /// Errors that stopped steps (a leaf that threw).
     pub fn errors(&self) -> &[String] {
         &self.errors
@@ -629,10 +661,11 @@ impl SimRun {
             json!({"type": "header", "run": header, "instances": self.executor.trace_header().instances}),
         );
         let last = self.executor.tick();
-        let (mut ei, mut si, mut vi) = (0, 0, 0);
+        let (mut ei, mut si, mut vi, mut ni) = (0, 0, 0, 0);
         let ev = &self.exec_events;
         let se = &self.leaves.events;
         let vr = &self.leaves.visual;
+        let notes = &self.leaves.notes;
         for tick in 1..=last {
             while ei < ev.len() && ev[ei].tick == tick {
                 line(
@@ -641,12 +674,18 @@ impl SimRun {
                 );
                 ei += 1;
             }
+            while ni < notes.len() && notes[ni].tick <= tick {
+                line(json!({"type": "note", "tick": notes[ni].tick, "text": notes[ni].text}));
+                ni += 1;
+            }
             while si < se.len() && se[si].tick <= tick {
                 let s = &se[si];
-                line(
-                    json!({"type": "sim", "tick": s.tick, "time": s.time, "instance": s.instance, "action": s.action,
-                            "step": s.step, "what": s.what, "detail": s.detail}),
-                );
+                let mut v = json!({"type": "sim", "tick": s.tick, "time": s.time, "instance": s.instance, "action": s.action,
+                            "step": s.step, "what": s.what, "detail": s.detail});
+                if let Some(m) = &s.motion {
+                    v["motion"] = m.clone();
+                }
+                line(v);
                 si += 1;
             }
             while vi < vr.len() && vr[vi].tick <= tick {
@@ -709,11 +748,29 @@ impl Setup {
     ) -> Result<Setup, String> {
         let skills = SkillMap::from_json_str(skills_json).map_err(|e| format!("skills: {e}"))?;
         let robot = RobotModel::from_urdf(urdf).map_err(|e| format!("URDF: {e}"))?;
+        let motion =
+            MotionMap::from_json_str(skills_json, &skills).map_err(|e| format!("skills: {e}"))?;
+        for (hand, arm) in &motion.arms {
+            for link in [&arm.tool_link] {
+                if robot.link(link).is_none() {
+                    return Err(format!(
+                        "skills: $.arms.{hand}.tool_link: the robot has no link '{link}'"
+                    ));
+                }
+            }
+            if robot.joint(&arm.gripper_joint).is_none() {
+                return Err(format!(
+                    "skills: $.arms.{hand}.gripper_joint: the robot has no joint '{}'",
+                    arm.gripper_joint
+                ));
+            }
+        }
         Ok(Setup {
             env: Arc::new(env),
             actions: Arc::new(actions),
             skills: Arc::new(skills),
             robot: Arc::new(robot),
+            motion: Arc::new(motion),
         })
     }
 

@@ -5,11 +5,13 @@
 //! their speed limits each physics step. Failures are outcomes with a reason, never panics.
 
 use super::perception::{Judgement, Perception, Question};
-use super::skills::{SkillMap, Step, StepKind};
+use super::situation::{resolve, Arm, BringFrame, BringPose, Hand, MotionMap, Resolved, Target};
+use super::skills::{NamedPose, SkillMap, Step, StepKind};
 use super::world::{AssetKind, World, PHYSICS_DT};
 use crate::robot::{solve_ik, IkOptions};
 use crate::scene::Environment;
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use serde_json::{json, Value};
 
 /// How far an object may be from the camera for FIND to see it, metres.
 pub const FIND_RANGE: f64 = 2.5;
@@ -40,6 +42,11 @@ pub struct StepEvent {
     pub what: String,
     /// Details: the reason of a failure, the answer of a perception.
     pub detail: String,
+    /// Motion facts of a finished motion step, for the trace: `arm`, `base` (where the base stopped:
+    /// x, y, heading), `approach` / `depart` / `attach` (the direction the tool actually moved in, base
+    /// frame, unit length) beside what was asked (`..._requested`), `grasp_type`, `situation` (where the
+    /// values came from).
+    pub motion: Option<Value>,
 }
 
 /// What a step is doing over time.
@@ -78,6 +85,25 @@ pub struct Context<'a> {
     pub skills: &'a SkillMap,
     /// The perception system.
     pub perception: &'a mut dyn Perception,
+    /// The mapping's arms and situation defaults.
+    pub motion: &'a MotionMap,
+}
+
+/// How the current action grasps its object: computed once when the hand is first brought to it.
+#[derive(Debug, Clone)]
+struct GraspPlan {
+    /// The object (index into the world's objects).
+    object: usize,
+    /// The situation that applies.
+    situation: Resolved,
+    /// Unit approach direction in the world.
+    approach: Vector3<f64>,
+    /// Distance from the object's centre at which the tool closes.
+    depth: f64,
+    /// The pre-grasp tool pose.
+    pre: Isometry3<f64>,
+    /// The grasp tool pose.
+    grasp: Isometry3<f64>,
 }
 
 /// One BT action being performed.
@@ -99,6 +125,16 @@ pub struct ActionRun {
     pub outcome: Progress,
     /// Perception exchanges: question, answer yes/no, reason.
     pub perceptions: Vec<(String, bool, String)>,
+    /// Situation values this action could not use, each a sentence (the run reports each once).
+    pub notes: Vec<String>,
+    /// The asset FIND looked on for the object (`on`).
+    found_on: Option<String>,
+    /// The asset FIND found.
+    found_asset: Option<String>,
+    /// The grasp being made.
+    plan: Option<GraspPlan>,
+    /// The tool position when the current motion step started, for measuring the direction it moved in.
+    mark: Option<Point3<f64>>,
 }
 
 fn yaw_of(d: Vector3<f64>) -> f64 {
@@ -133,6 +169,11 @@ impl ActionRun {
             events: Vec::new(),
             outcome: Progress::Running,
             perceptions: Vec::new(),
+            notes: Vec::new(),
+            found_on: None,
+            found_asset: None,
+            plan: None,
+            mark: None,
         }
     }
 
@@ -157,12 +198,16 @@ impl ActionRun {
     /// The object or asset the current step targets, for highlighting.
     pub fn target(&self) -> Option<String> {
         let s = self.steps.get(self.index)?;
-        ["object", "at", "asset", "on", "to"]
+        ["object", "at", "asset", "on", "near", "to"]
             .iter()
             .find_map(|k| s.text(k).map(str::to_string))
     }
 
     fn log(&mut self, world: &World, what: &str, detail: String) {
+        self.log_motion(world, what, detail, None);
+    }
+
+    fn log_motion(&mut self, world: &World, what: &str, detail: String, motion: Option<Value>) {
         let step = self
             .steps
             .get(self.index)
@@ -174,6 +219,7 @@ impl ActionRun {
             step,
             what: what.to_string(),
             detail,
+            motion,
         });
     }
 
@@ -185,9 +231,56 @@ impl ActionRun {
     }
 
     fn next(&mut self, world: &World) {
-        self.log(world, "done", String::new());
+        self.next_with(world, None);
+    }
+
+    /// Ends the current step; motion steps record what the robot did (see [`StepEvent::motion`]).
+    fn next_with(&mut self, world: &World, ctx: Option<&Context<'_>>) {
+        let motion = ctx.and_then(|ctx| self.motion_facts(world, ctx));
+        self.log_motion(world, "done", String::new(), motion);
         self.active = None;
+        self.mark = None;
         self.index += 1;
+    }
+
+    /// The motion facts of the step that just finished, if it moved the base or the hand.
+    fn motion_facts(&self, world: &World, ctx: &Context<'_>) -> Option<Value> {
+        let step = self.steps.get(self.index)?;
+        let hand = current_hand(world, ctx.motion);
+        let b = world.robot.base;
+        let moved = || -> Option<[f64; 3]> {
+            let m = self.mark?;
+            let d = world.tool_pose().translation.vector - m.coords;
+            let local = level(b[2]).inverse() * d;
+            (local.norm() > 1e-6).then(|| round3(local.normalize()))
+        };
+        let situation = |r: Option<&Resolved>| {
+            r.and_then(|r| r.source.clone())
+                .map(Value::String)
+                .unwrap_or(Value::Null)
+        };
+        match (step.kind, step.text("to")) {
+            (StepKind::Navigation, _) => Some(json!({"base": [b[0], b[1], b[2]]})),
+            (StepKind::Bring, Some("pre_grasp")) => Some(json!({"arm": hand.name()})),
+            (StepKind::Bring, Some("grasp")) => {
+                let plan = self.plan.as_ref();
+                Some(json!({
+                    "arm": hand.name(),
+                    "approach": moved(),
+                    "approach_requested": plan.map(|p| round3(level(b[2]).inverse() * p.approach)),
+                    "grasp_type": plan.map(|p| p.situation.grasp_type.clone()),
+                    "situation": situation(plan.map(|p| &p.situation)),
+                }))
+            }
+            (StepKind::Pick, _) => Some(json!({"arm": hand.name(), "depart": moved()})),
+            (StepKind::Bring, Some("place")) => {
+                Some(json!({"arm": hand.name(), "attach": moved()}))
+            }
+            (StepKind::Grasp | StepKind::Release | StepKind::Bring, _) => {
+                Some(json!({"arm": hand.name()}))
+            }
+            _ => None,
+        }
     }
 
     /// Runs instant steps and starts the next motion step; returns where the action stands.
@@ -212,6 +305,7 @@ impl ActionRun {
             }
             let step = self.steps[self.index].clone();
             self.log(world, "started", String::new());
+            self.mark = Some(Point3::from(world.tool_pose().translation.vector));
             if let Err(reason) = self.start(&step, world, ctx) {
                 if step.params.get("optional").and_then(|v| v.as_bool()) == Some(true) {
                     // An optional step that cannot be done is skipped (e.g. looking into an empty hand).
@@ -312,7 +406,7 @@ impl ActionRun {
                 }
                 world.robot.base = base;
                 if phase == 3 {
-                    self.next(world);
+                    self.next_with(world, Some(&*ctx));
                 } else {
                     self.active = Some(Active::Drive { target, phase });
                 }
@@ -370,7 +464,7 @@ impl ActionRun {
                             }
                         }
                     }
-                    self.next(world);
+                    self.next_with(world, Some(&*ctx));
                 } else {
                     self.active = Some(Active::Joints {
                         target,
@@ -386,7 +480,6 @@ impl ActionRun {
             }
             Active::Perceive { .. } => {}
         }
-        let _ = ctx;
     }
 
     /// Starts a step: instant steps finish here (moving to the next), motion steps set `active`.
@@ -431,6 +524,7 @@ impl ActionRun {
                     let on = step.text("on");
                     let i = self.find_object(object, on, world)?;
                     self.found = Some(i);
+                    self.found_on = on.map(str::to_string);
                     self.subject = self.subject.or(Some(i));
                     let name = world.objects[i].name.clone();
                     self.log(world, "found", name);
@@ -444,8 +538,31 @@ impl ActionRun {
                             "asset not found: the {asset} is {d:.1} m away, out of view"
                         ));
                     }
+                    self.found_asset = Some(asset.to_string());
                 }
                 self.next(world);
+                Ok(())
+            }
+            StepKind::Navigation if step.text("near").is_some() => {
+                let near = step.text("near").unwrap_or_default();
+                let (r, at) = self.target_situation(near, world, ctx)?;
+                let Some(n) = r.nav_position else {
+                    self.notes.extend(r.notes);
+                    self.log(
+                        world,
+                        "stays",
+                        format!("no nav_position for {near}: the base stays where it is"),
+                    );
+                    self.next_with(world, Some(&*ctx));
+                    return Ok(());
+                };
+                self.notes.extend(r.notes);
+                let h = world.robot.base[2];
+                let off = level(h) * Vector3::new(n[0], n[1], 0.0);
+                self.active = Some(Active::Drive {
+                    target: [at.x - off.x, at.y - off.y, h],
+                    phase: 0,
+                });
                 Ok(())
             }
             StepKind::Navigation => {
@@ -499,18 +616,20 @@ impl ActionRun {
                             return Err("nothing in hand to lift".into());
                         }
                         let h = step.number("height").unwrap_or(0.1);
+                        let d = self.depart_direction(world, ctx);
                         let t = world.tool_pose();
                         Isometry3::from_parts(
-                            Translation3::from(t.translation.vector + Vector3::new(0.0, 0.0, h)),
+                            Translation3::from(t.translation.vector + d * h),
                             t.rotation,
                         )
                     }
                     _ => self.bring_target(step, world, ctx)?,
                 };
-                let mut target = reach(world, ctx.skills, &pose, 0.3)?;
+                let mut target = reach(world, ctx, &pose, 0.3)?;
                 if step.text("to") == Some("pre_grasp") {
-                    if let Some(g) = world.robot.model.joint(&ctx.skills.gripper_joint) {
-                        target[g] = ctx.skills.gripper_range.0;
+                    let arm = current_arm(world, ctx);
+                    if let Some(g) = world.robot.model.joint(&arm.gripper_joint) {
+                        target[g] = arm.gripper_range.0;
                     }
                 }
                 self.active = Some(Active::Joints {
@@ -535,7 +654,10 @@ impl ActionRun {
                 let d = (world.object_center(i) - world.tool_pose().translation.vector)
                     .coords
                     .norm();
-                let side = grasp_depth(world, i);
+                let side = match &self.plan {
+                    Some(p) if p.object == i => p.depth,
+                    _ => self.grasp_plan(i, world, ctx).depth,
+                };
                 if d > side + GRASP_TOLERANCE {
                     return Err(format!(
                         "nothing to grasp: {} is {:.2} m from the hand",
@@ -544,8 +666,9 @@ impl ActionRun {
                     ));
                 }
                 let mut target = world.robot.q.clone();
-                if let Some(g) = world.robot.model.joint(&ctx.skills.gripper_joint) {
-                    target[g] = ctx.skills.gripper_range.1;
+                let arm = current_arm(world, ctx);
+                if let Some(g) = world.robot.model.joint(&arm.gripper_joint) {
+                    target[g] = arm.gripper_range.1;
                 }
                 self.active = Some(Active::Joints {
                     target,
@@ -559,8 +682,9 @@ impl ActionRun {
                     return Err("nothing in hand to release".into());
                 }
                 let mut target = world.robot.q.clone();
-                if let Some(g) = world.robot.model.joint(&ctx.skills.gripper_joint) {
-                    target[g] = ctx.skills.gripper_range.0;
+                let arm = current_arm(world, ctx);
+                if let Some(g) = world.robot.model.joint(&arm.gripper_joint) {
+                    target[g] = arm.gripper_range.0;
                 }
                 self.active = Some(Active::Joints {
                     target,
@@ -577,7 +701,7 @@ impl ActionRun {
                 // Tilt about the tool's forward axis, from level.
                 let rot = level(yaw) * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), -angle);
                 let pose = Isometry3::from_parts(tool.translation, rot);
-                let target = reach(world, ctx.skills, &pose, 1.0)?;
+                let target = reach(world, ctx, &pose, 1.0)?;
                 let _ = h;
                 self.active = Some(Active::Joints {
                     target,
@@ -617,7 +741,7 @@ impl ActionRun {
                     level(yaw),
                 );
                 let pose = nearer(world, pose, 0.55);
-                let target = reach(world, ctx.skills, &pose, 0.0)?;
+                let target = reach(world, ctx, &pose, 0.0)?;
                 self.active = Some(Active::Joints {
                     target,
                     speed: 0.8,
@@ -630,6 +754,13 @@ impl ActionRun {
                     return Err("the hand must be empty to grasp the handle".into());
                 }
                 let asset = step.text("asset").ok_or("the step needs 'asset'")?;
+                if world.held.is_none() {
+                    // An empty hand: the asset's situation says which arm presses or opens.
+                    let found = self.found_asset.as_deref() == Some(asset);
+                    let r = resolve(ctx.env, Target::Asset(asset), None, found, ctx.motion);
+                    use_arm(world, ctx, r.hand);
+                    self.notes.extend(r.notes);
+                }
                 let a = world
                     .asset(asset)
                     .ok_or_else(|| format!("there is no {asset} in the scene"))?;
@@ -641,7 +772,7 @@ impl ActionRun {
                     Isometry3::from_parts(Translation3::from(center.coords), level(yaw)),
                     0.6,
                 );
-                let target = reach(world, ctx.skills, &pose, 0.0)?;
+                let target = reach(world, ctx, &pose, 0.0)?;
                 let then = match step.kind {
                     StepKind::Push => Finish::Dispense,
                     StepKind::Open => Finish::SetOpen(true),
@@ -796,19 +927,153 @@ impl ActionRun {
         world: &World,
         ctx: &Context<'_>,
     ) -> Result<Isometry3<f64>, String> {
-        let p = ctx
-            .skills
+        let arm = current_arm(world, ctx);
+        let p: &NamedPose = arm
             .poses
             .get(name)
+            .or_else(|| ctx.skills.poses.get(name))
             .ok_or_else(|| format!("the robot mapping has no pose '{name}'"))?;
         let local = super::world::scene_pose(p.position, Some(p.orientation));
         Ok(world.robot.base_pose() * local)
     }
 
-    fn bring_target(
-        &self,
-        step: &Step,
+    /// The situation of the object FIND found (when it matches `name`) or of the asset `name`, and the
+    /// point `nav_position` is measured from (the object's centre, the asset's base).
+    fn target_situation(
+        &mut self,
+        name: &str,
         world: &World,
+        ctx: &Context<'_>,
+    ) -> Result<(Resolved, Point3<f64>), String> {
+        let hand = world.held.map(|_| current_hand(world, ctx.motion));
+        if let Some(i) = self.found.filter(|&i| matches(world, i, name)) {
+            let type_name = world.objects[i].type_name.clone();
+            let r = resolve(ctx.env, Target::Object(&type_name), hand, true, ctx.motion);
+            return Ok((r, world.object_center(i)));
+        }
+        if let Some(a) = world.asset(name) {
+            let found = self.found_asset.as_deref() == Some(name);
+            let r = resolve(ctx.env, Target::Asset(name), hand, found, ctx.motion);
+            return Ok((r, Point3::from(a.pose.translation.vector)));
+        }
+        Err(format!(
+            "NAVIGATION near {name}: no {name} was found and there is no asset of that name"
+        ))
+    }
+
+    /// How the tool grasps object `i`: the situation (choosing the arm when the hand is empty), the
+    /// approach direction, the pre-grasp and grasp poses.
+    fn grasp_plan(&mut self, i: usize, world: &mut World, ctx: &Context<'_>) -> GraspPlan {
+        let hand = world.held.map(|_| current_hand(world, ctx.motion));
+        let type_name = world.objects[i].type_name.clone();
+        let r = resolve(ctx.env, Target::Object(&type_name), hand, true, ctx.motion);
+        self.notes.extend(r.notes.iter().cloned());
+        if world.held.is_none() {
+            use_arm(world, ctx, r.hand);
+        }
+        let b = world.robot.base;
+        let axes = level(b[2]);
+        let c = world.object_center(i);
+        let approach = match r.approach {
+            Some(a) => axes * Vector3::new(a[0], a[1], a[2]),
+            None => {
+                let d = Vector3::new(c.x - b[0], c.y - b[1], 0.0);
+                if d.norm() > 1e-6 {
+                    d.normalize()
+                } else {
+                    axes * Vector3::x()
+                }
+            }
+        };
+        let fraction = ctx
+            .motion
+            .defaults
+            .grasp_depths
+            .get(&r.grasp_type)
+            .copied()
+            .unwrap_or(0.75);
+        let s = world.objects[i].shape.size();
+        let horizontal = (approach.x * approach.x + approach.y * approach.y).sqrt();
+        let depth = fraction * (horizontal * s[0].min(s[1]) / 2.0 + approach.z.abs() * s[2] / 2.0);
+        // The approach direction is how the tool moves, not where it points: the tool faces the object
+        // from the base (level), unless the situation's bring_orientation says otherwise.
+        let toward = Vector3::new(c.x - b[0], c.y - b[1], 0.0);
+        let mut rot = level(if toward.norm() > 1e-6 {
+            yaw_of(toward)
+        } else {
+            b[2]
+        });
+        let grasp_at = c.coords - approach * depth;
+        let pre = match &r.bring {
+            Some(bp) => {
+                let frame = bring_frame(
+                    bp,
+                    world,
+                    ctx,
+                    &Isometry3::from_parts(Translation3::from(c.coords), axes),
+                );
+                if let Some(q) = bp.orientation {
+                    rot = frame.rotation * super::world::scene_pose([0.0; 3], Some(q)).rotation;
+                }
+                let p = frame * Point3::from(Vector3::from(bp.position));
+                Isometry3::from_parts(Translation3::from(p.coords), rot)
+            }
+            None => Isometry3::from_parts(
+                Translation3::from(grasp_at - approach * ctx.motion.defaults.approach_distance),
+                rot,
+            ),
+        };
+        GraspPlan {
+            object: i,
+            situation: r,
+            approach,
+            depth,
+            pre,
+            grasp: Isometry3::from_parts(Translation3::from(grasp_at), rot),
+        }
+    }
+
+    /// The direction (world) PICK lifts in: the object's depart direction, else the detach direction of
+    /// the asset it was found on, else the mapping's default.
+    fn depart_direction(&mut self, world: &World, ctx: &Context<'_>) -> Vector3<f64> {
+        let axes = level(world.robot.base[2]);
+        let v = |d: [f64; 3]| (axes * Vector3::new(d[0], d[1], d[2])).normalize();
+        let hand = Some(current_hand(world, ctx.motion));
+        let object = match &self.plan {
+            Some(p) => Some(p.situation.clone()),
+            None => world.held.map(|h| {
+                let t = world.objects[h.object].type_name.clone();
+                resolve(ctx.env, Target::Object(&t), hand, true, ctx.motion)
+            }),
+        };
+        if let Some(d) = object.as_ref().and_then(|r| r.depart) {
+            return v(d);
+        }
+        if let Some(asset) = self.found_on.clone() {
+            let r = resolve(ctx.env, Target::Asset(&asset), hand, false, ctx.motion);
+            let d = r.detach;
+            // Only the detach direction is read here; notes about the asset's other fields come from the
+            // steps that use them.
+            if let Some(d) = d {
+                return v(d);
+            }
+        }
+        v(ctx.motion.defaults.depart_direction)
+    }
+
+    /// The situation of the asset `asset` for the hand in use, noting what it cannot use.
+    fn asset_situation(&mut self, asset: &str, world: &World, ctx: &Context<'_>) -> Resolved {
+        let hand = world.held.map(|_| current_hand(world, ctx.motion));
+        let found = self.found_asset.as_deref() == Some(asset);
+        let r = resolve(ctx.env, Target::Asset(asset), hand, found, ctx.motion);
+        self.notes.extend(r.notes.iter().cloned());
+        r
+    }
+
+    fn bring_target(
+        &mut self,
+        step: &Step,
+        world: &mut World,
         ctx: &Context<'_>,
     ) -> Result<Isometry3<f64>, String> {
         let to = step.text("to").ok_or("BRING needs 'to'")?;
@@ -822,40 +1087,48 @@ impl ActionRun {
                     .found
                     .filter(|&i| matches(world, i, object))
                     .ok_or_else(|| format!("no {object} was found to reach for"))?;
-                let c = world.object_center(i);
-                let d = Vector3::new(c.x - base[0], c.y - base[1], 0.0);
-                let d = if d.norm() > 1e-6 {
-                    d.normalize()
+                if self.plan.as_ref().is_none_or(|p| p.object != i) {
+                    let plan = self.grasp_plan(i, world, ctx);
+                    self.plan = Some(plan);
+                }
+                let plan = self.plan.as_ref().expect("just set");
+                Ok(if to == "pre_grasp" {
+                    plan.pre
                 } else {
-                    Vector3::x()
-                };
-                // The gripper closes on the near side of the object, not at its centre.
-                let back = grasp_depth(world, i) + if to == "pre_grasp" { 0.12 } else { 0.0 };
-                Ok(Isometry3::from_parts(
-                    Translation3::from(c.coords - d * back),
-                    level(yaw_of(d)),
-                ))
+                    plan.grasp
+                })
             }
             "above" => {
                 let asset = step.text("asset").ok_or("BRING above needs 'asset'")?;
+                let r = self.asset_situation(asset, world, ctx);
                 let a = world
                     .asset(asset)
                     .ok_or_else(|| format!("there is no {asset} in the scene"))?;
                 let h = step.number("height").unwrap_or(0.2);
                 let top = a.top_center();
+                let d = Vector3::new(top.x - base[0], top.y - base[1], 0.0);
+                let yaw = if d.norm() > 1e-6 { yaw_of(d) } else { base[2] };
+                if let Some(bp) = &r.bring {
+                    return Ok(bring_pose(bp, world, ctx, &top, yaw));
+                }
                 let held_h = world
                     .held
                     .map(|h| world.objects[h.object].shape.height())
                     .unwrap_or(0.0);
-                let d = Vector3::new(top.x - base[0], top.y - base[1], 0.0);
-                let yaw = if d.norm() > 1e-6 { yaw_of(d) } else { base[2] };
                 Ok(Isometry3::from_parts(
                     Translation3::new(top.x, top.y, top.z + h + held_h / 2.0),
                     level(yaw),
                 ))
             }
-            "place" => {
+            "place" | "pre_place" => {
                 let asset = step.text("asset").ok_or("BRING to place needs 'asset'")?;
+                let r = if to == "pre_place" {
+                    self.asset_situation(asset, world, ctx)
+                } else {
+                    let hand = world.held.map(|_| current_hand(world, ctx.motion));
+                    let found = self.found_asset.as_deref() == Some(asset);
+                    resolve(ctx.env, Target::Asset(asset), hand, found, ctx.motion)
+                };
                 let a = world
                     .asset(asset)
                     .ok_or_else(|| format!("there is no {asset} in the scene"))?;
@@ -868,17 +1141,100 @@ impl ActionRun {
                     Translation3::new(top.x, top.y, top.z + offset_z + 0.005),
                     level(yaw),
                 );
-                Ok(nearer(world, pose, 0.55))
+                let place = nearer(world, pose, 0.55);
+                if to == "place" {
+                    return Ok(place);
+                }
+                if let Some(bp) = &r.bring {
+                    return Ok(bring_pose(bp, world, ctx, &top, yaw));
+                }
+                // Before the final motion along the attach direction.
+                let at = r.attach;
+                let dir = (level(base[2]) * Vector3::new(at[0], at[1], at[2])).normalize();
+                Ok(Isometry3::from_parts(
+                    Translation3::from(
+                        place.translation.vector - dir * ctx.motion.defaults.attach_distance,
+                    ),
+                    place.rotation,
+                ))
             }
             named => self.named_pose(named, world, ctx),
         }
     }
 }
 
-/// How far in front of an object's centre the tool closes on it: three quarters of its half width.
-fn grasp_depth(world: &World, i: usize) -> f64 {
-    let s = world.objects[i].shape.size();
-    0.75 * s[0].min(s[1]) / 2.0
+/// The world pose of a bring frame; `found` is the `{find_result}` frame.
+fn bring_frame(
+    bp: &BringPose,
+    world: &World,
+    ctx: &Context<'_>,
+    found: &Isometry3<f64>,
+) -> Isometry3<f64> {
+    match &bp.frame {
+        BringFrame::FindResult => *found,
+        BringFrame::Base => world.robot.base_pose(),
+        BringFrame::Location(l) => ctx
+            .env
+            .location(l)
+            .and_then(|l| {
+                l.position
+                    .map(|p| super::world::scene_pose(p, l.orientation))
+            })
+            .unwrap_or_else(|| world.robot.base_pose()),
+    }
+}
+
+/// The tool pose a situation's bring pose asks for at an asset whose found point is `top`; without an
+/// orientation the tool is level, facing `yaw`.
+fn bring_pose(
+    bp: &BringPose,
+    world: &World,
+    ctx: &Context<'_>,
+    top: &Point3<f64>,
+    yaw: f64,
+) -> Isometry3<f64> {
+    let found = Isometry3::from_parts(Translation3::from(top.coords), level(world.robot.base[2]));
+    let frame = bring_frame(bp, world, ctx, &found);
+    let p = frame * Point3::from(Vector3::from(bp.position));
+    let rot = match bp.orientation {
+        Some(q) => frame.rotation * super::world::scene_pose([0.0; 3], Some(q)).rotation,
+        None => level(yaw),
+    };
+    Isometry3::from_parts(Translation3::from(p.coords), rot)
+}
+
+/// The hand whose tool the world grasps with now.
+fn current_hand(world: &World, motion: &MotionMap) -> Hand {
+    let name = &world.robot.model.links[world.tool_link].name;
+    motion.hand_of_tool(name).unwrap_or(motion.defaults.hand)
+}
+
+/// The arm the world grasps with now.
+fn current_arm<'c>(world: &World, ctx: &'c Context<'_>) -> &'c Arm {
+    let hand = current_hand(world, ctx.motion);
+    ctx.motion
+        .arms
+        .get(&hand)
+        .or_else(|| ctx.motion.arms.values().next())
+        .expect("a motion map has at least the default arm")
+}
+
+/// Switches the grasping arm to `hand` (only ever called with an empty hand).
+fn use_arm(world: &mut World, ctx: &Context<'_>, hand: Hand) {
+    if world.held.is_some() {
+        return;
+    }
+    if let Some(arm) = ctx.motion.arms.get(&hand) {
+        if let Some(l) = world.robot.model.link(&arm.tool_link) {
+            world.tool_link = l;
+        }
+    }
+}
+
+/// A vector rounded to 1e-3 for the trace (what the tests and readers compare).
+fn round3(v: Vector3<f64>) -> [f64; 3] {
+    let r = |x: f64| (x * 1000.0).round() / 1000.0 + 0.0;
+    [r(v.x), r(v.y), r(v.z)]
 }
 
 /// Whether object `i` is `name` or of type `name`.
@@ -911,10 +1267,12 @@ fn nearer(world: &World, pose: Isometry3<f64>, max: f64) -> Isometry3<f64> {
 /// Solves IK for the tool to reach `pose`; an error says how far short it falls.
 fn reach(
     world: &World,
-    skills: &SkillMap,
+    ctx: &Context<'_>,
     pose: &Isometry3<f64>,
     orientation_weight: f64,
 ) -> Result<Vec<f64>, String> {
+    let skills = ctx.skills;
+    let arm = current_arm(world, ctx);
     let model = &world.robot.model;
     let root = model
         .link(&skills.chain_root)
@@ -940,7 +1298,7 @@ fn reach(
     );
     // The current configuration may sit in a poor basin (a stretched arm is singular): try the mapping's
     // seed configurations in order, deterministically.
-    for seed in &skills.ik_seeds {
+    for seed in &arm.ik_seeds {
         if best.converged {
             break;
         }
