@@ -33,11 +33,20 @@ fn temp(name: &str, contents: &str) -> PathBuf {
 
 #[test]
 fn check_passes_the_shipped_tree_and_exits_zero() {
+    // The paper's tree has one warning (the else ThrowAway after a failed ThrowAway) and no error.
     let o = run(&[
         "check",
         "scenes/cafe/trees/clear_cups.mdsl",
         "--scene",
         "scenes/cafe",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert!(text(&o).contains("0 error(s), 1 warning(s)"), "{}", text(&o));
+    let o = run(&[
+        "check",
+        "scenes/wipe/trees/wipe_table.mdsl",
+        "--scene",
+        "scenes/wipe",
     ]);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
     assert!(text(&o).contains("ok"), "{}", text(&o));

@@ -30,5 +30,6 @@ mod ui_chat;
 mod ui_graph;
 mod ui_web;
 mod verify;
+mod verify_paper;
 mod vlm_loop;
 mod voice;

@@ -60,10 +60,10 @@ const PAPER_REPLY: &str = r#"Here is the behavior tree for the task.
             sequence {
                 condition [VisualCheck, "the cup contains liquid"]
                 action [PourIntoBucket, "cup", "bucket", "bucket_area"]
+                action [ThrowAway, "cup", "trash_can", "trash_area"]
             }
-            condition [VisualCheck, "the cup is empty"]
+            action [ThrowAway, "cup", "trash_can", "trash_area"]
         }
-        action [ThrowAway, "cup", "trash_can", "trash_area"]
     '
     "ULTIMATE_GOAL": "there are no cups on the table"
     "WHERE_TO_CHECK_GOAL": "table_area"
@@ -76,10 +76,10 @@ selector {
     sequence {
         condition [VisualCheck, "the cup contains liquid"]
         action [PourIntoBucket, "cup", "bucket", "bucket_area"]
+        action [ThrowAway, "cup", "trash_can", "trash_area"]
     }
-    condition [VisualCheck, "the cup is empty"]
-}
-action [ThrowAway, "cup", "trash_can", "trash_area"]"#;
+    action [ThrowAway, "cup", "trash_can", "trash_area"]
+}"#;
 
 fn cafe_reply_struct(main: &str) -> PlanReply {
     PlanReply {
@@ -989,13 +989,13 @@ fn refinements_send_the_users_text_and_an_edited_tree() {
         Message::text(Role::User, "also wipe the table afterwards")
     );
     // The user edited the tree: it goes out with the request, and the model edits that.
-    let edited = clear_cups().replace("the cup is empty", "the cup has nothing in it");
+    let edited = clear_cups().replace("the cup contains liquid", "there is liquid in the cup");
     let req = c
         .ask("also wipe the table afterwards", Some(&edited))
         .unwrap();
     assert_eq!(req.messages.len(), 14, "the unanswered turn was replaced");
     let last = req.messages.last().unwrap().joined_text();
-    assert!(last.contains("the cup has nothing in it"), "{last}");
+    assert!(last.contains("there is liquid in the cup"), "{last}");
     assert!(last.contains(edited.trim_end()), "{last}");
     assert!(last.ends_with("also wipe the table afterwards"), "{last}");
     // The model answers with the whole compiled tree it was shown: it still compiles to one template.

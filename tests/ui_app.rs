@@ -41,9 +41,12 @@ fn the_window_has_every_panel_on_the_cafe_demo() {
     let doc = h.state().document();
     assert_eq!(doc.scene.name, "cafe");
     assert!(doc.text.contains("PourIntoBucket"));
+    // The paper's tree: no error, one warning (the else ThrowAway after a failed ThrowAway).
     assert!(
-        doc.findings.is_empty(),
-        "the demo tree verifies clean: {:?}",
+        !bt_builder::verify::has_errors(&doc.findings)
+            && doc.findings.len() == 1
+            && doc.findings[0].severity == bt_builder::verify::Severity::Warning,
+        "the demo tree has no error and one warning: {:?}",
         doc.findings
     );
 }

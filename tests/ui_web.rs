@@ -26,10 +26,15 @@ fn ui_web_every_builtin_scene_opens_by_name_with_its_tree() {
         assert_eq!(s.scene, name);
         assert_eq!(s.root, "ready", "{name}: a fresh run");
         assert!(s.errors.is_empty(), "{name}: {:?}", s.errors);
+        // No errors; the cafe's paper tree has one warning (the else ThrowAway after a failed ThrowAway).
+        let findings = &a.document().findings;
         assert!(
-            a.document().findings.is_empty(),
-            "{name}: its tree verifies clean: {:?}",
-            a.document().findings
+            !bt_builder::verify::has_errors(findings)
+                && findings.len() == usize::from(name == "cafe")
+                && findings
+                    .iter()
+                    .all(|f| f.severity == bt_builder::verify::Severity::Warning),
+            "{name}: its tree has no error: {findings:?}"
         );
         let tree = trees[name][0].as_str().unwrap();
         assert_eq!(s.tree.as_deref(), Some(format!("{tree}.mdsl").as_str()));

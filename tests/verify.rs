@@ -1,4 +1,4 @@
-//! The static verifier: the shipped tree is clean; each kind of mistake is found where it is written.
+//! The static verifier: the shipped tree has no error; each kind of mistake is found where it is written.
 
 use bt_builder::actions::{ActionSet, Formula};
 use bt_builder::format::mdsl;
@@ -57,18 +57,32 @@ fn template(main: &str) -> String {
 }
 
 #[test]
-fn shipped_tree_verifies_clean() {
+fn shipped_tree_has_no_error_and_one_warning_naming_the_failed_throw() {
     let scene = cafe();
     let text = &scene.tree("clear_cups").expect("shipped tree").text;
     let tree = mdsl::parse(text).unwrap();
     let findings = verify(&tree, &scene.actions, &scene.environment);
-    assert!(findings.is_empty(), "{}", show(&findings));
+    assert!(!verify::has_errors(&findings), "{}", show(&findings));
+    assert_eq!(findings.len(), 1, "{}", show(&findings));
+    let f = find(
+        &findings,
+        24,
+        25,
+        "ThrowAway(cup, trash_can, trash_area): holding(cup) holds unless ThrowAway(cup, trash_can, trash_area) \
+         let go of 'cup' before failing",
+    );
+    assert_eq!(f.severity, Severity::Warning);
+    assert_eq!(
+        f.path.last().map(String::as_str),
+        Some("ThrowAway(cup, trash_can, trash_area) failed")
+    );
 }
 
 #[test]
 fn shipped_tree_is_flagged_when_pickup_requires_an_empty_hand() {
-    // Not vacuous: with a PickUp that must start with an empty hand, the retry after a failed pour (cup
-    // still in hand) is the hazard the analysis finds.
+    // Not vacuous: with a PickUp that must start with an empty hand, a retry that starts after a failed
+    // PickUp or ThrowAway may find the cup in hand. Only a failure leads there, so it is a warning naming
+    // the failed action.
     let scene = cafe();
     let mut actions = scene.actions.clone();
     let pick = actions
@@ -78,15 +92,45 @@ fn shipped_tree_is_flagged_when_pickup_requires_an_empty_hand() {
         .unwrap();
     pick.preconditions = vec![bt_builder::actions::formula::parse_formula("hand_empty").unwrap()];
     assert!(matches!(pick.preconditions[0], Formula::Atom(_)));
-    let tree = mdsl::parse(&scene.tree("clear_cups").unwrap().text).unwrap();
+    let text = scene.tree("clear_cups").unwrap().text.clone();
+    let tree = mdsl::parse(&text).unwrap();
     let findings = verify(&tree, &actions, &scene.environment);
-    assert_eq!(findings.len(), 1, "{}", show(&findings));
-    let f = &findings[0];
-    assert!(f
-        .message
-        .starts_with("PickUp(cup, table, table_area): the hand may be full"));
-    assert_eq!((f.line, f.col), (14, 21));
+    assert!(!verify::has_errors(&findings), "{}", show(&findings));
+    assert_eq!(findings.len(), 2, "{}", show(&findings));
+    let f = find(
+        &findings,
+        17,
+        21,
+        "PickUp(cup, table, table_area): hand_empty holds unless PickUp(cup, table, table_area) grasped 'cup' \
+         before failing",
+    );
+    assert_eq!(f.severity, Severity::Warning);
     assert!(f.path.contains(&"retry".to_string()), "{f}");
+    // With the else case a second visual check, both checks can come out false with the cup certainly
+    // in hand (nothing failed part-way): then the retry's PickUp is an error.
+    let checked = text.replace(
+        "                        action [ThrowAway, \"cup\", \"trash_can\", \"trash_area\"]\n                    }\n                }",
+        "                        condition [VisualCheck, \"the cup is empty\"]\n                    }\n                }",
+    );
+    assert_ne!(checked, text);
+    let findings = verify(
+        &mdsl::parse(&checked).unwrap(),
+        &actions,
+        &scene.environment,
+    );
+    let f = find(
+        &findings,
+        17,
+        21,
+        "PickUp(cup, table, table_area): the hand may be full (it may hold 'cup')",
+    );
+    assert_eq!(f.severity, Severity::Error);
+    assert!(f.path.contains(&"retry".to_string()), "{f}");
+    assert!(
+        f.path
+            .contains(&"VisualCheck(the cup is empty) failed".to_string()),
+        "{f}"
+    );
 }
 
 #[test]
@@ -159,7 +203,8 @@ fn a_path_where_the_cup_was_not_picked_up_is_reported_with_that_path() {
 
 #[test]
 fn a_failed_action_is_followed_too() {
-    // `succeed` hides PickUp's failure from the sequence, so ThrowAway runs after a failed PickUp.
+    // `succeed` hides PickUp's failure from the sequence, so ThrowAway runs after a failed PickUp. What
+    // the failed PickUp did is unknown: a warning that names it.
     let text = "root {\n    sequence {\n        succeed {\n            action [PickUp, \"cup_1\", \"table\", \"table_area\"]\n        }\n        action [ThrowAway, \"cup_1\", \"trash_can\", \"trash_area\"]\n    }\n}\n";
     let findings = check(text);
     assert_eq!(findings.len(), 1, "{}", show(&findings));
@@ -167,9 +212,15 @@ fn a_failed_action_is_followed_too() {
         &findings,
         6,
         9,
-        "'cup_1' may not be in hand (the hand may be empty)",
+        "holding(cup_1) holds unless PickUp(cup_1, table, table_area) failed before grasping 'cup_1'",
     );
+    assert_eq!(f.severity, Severity::Warning);
     assert_eq!(f.path, ["PickUp(cup_1, table, table_area) failed"]);
+    // Throwing away a different cup after it is an error whatever the PickUp did.
+    let other = text.replace("[ThrowAway, \"cup_1\"", "[ThrowAway, \"cup_2\"");
+    let findings = check(&other);
+    let f = find(&findings, 6, 9, "'cup_2' may not be in hand");
+    assert_eq!(f.severity, Severity::Error);
 }
 
 #[test]

@@ -21,8 +21,12 @@
 //! - `"preconditions"`: a list of formulas that must all hold before the node runs, in the vocabulary of
 //!   [`crate::actions::formula`], e.g. `["hand_empty or holding(@object)"]`.
 //! - `"effects"`: a list of literals that hold after the node succeeds, e.g.
-//!   `["holding(@object)", "robot_at(@location)"]`. What a *failed* node leaves behind is decided by the
-//!   verifier, not written here (see [`crate::verify`]).
+//!   `["holding(@object)", "robot_at(@location)"]`.
+//! - `"on_failure"`: a list of literals that hold after the node *fails*, e.g. `["holding(@object)"]` for
+//!   an action known to keep the object in hand when it fails. Without it, what a failed node's effects
+//!   did is unknown: the verifier takes every part of the state its effects touch as "unchanged or as the
+//!   effects set it" (see [`crate::verify`]); with it, the parts these literals name are as they say and
+//!   the other parts the effects touch are still unknown.
 //! - `"arg_roles"`: `{ "@where_to_check_goal": "location" }` to override what an argument names:
 //!   `"object"`, `"asset"`, `"location"` or `"text"`. Without it the role follows the name: names with
 //!   `object` are objects, `asset` assets, `location` or starting with `where` locations, others free text.
@@ -128,6 +132,9 @@ pub struct Definition {
     pub preconditions: Vec<Formula>,
     /// Literals that hold after the node succeeds.
     pub effects: Vec<Literal>,
+    /// Literals that hold after the node fails (`"on_failure"`); `None` when the file does not say, so
+    /// what a failure leaves is unknown.
+    pub on_failure: Option<Vec<Literal>>,
     /// Where the definition's `"Node"` member is in the file.
     pub pos: Pos,
     /// Members not modelled, as JSON.
@@ -336,12 +343,14 @@ fn read_definition(e: &Item, kind: DefKind) -> Result<Definition, ParseError> {
         description,
         preconditions: Vec::new(),
         effects: Vec::new(),
+        on_failure: None,
         pos: node.key_pos,
         extra: serde_json::Map::new(),
     };
     let mut roles: Vec<(String, ArgRole, Pos)> = Vec::new();
     let mut conditions: Vec<(String, Pos)> = Vec::new();
     let mut effects: Vec<(String, Pos)> = Vec::new();
+    let mut on_failure: Option<Vec<(String, Pos)>> = None;
     for m in members {
         match m.key.as_str() {
             "Node" => {}
@@ -369,6 +378,7 @@ fn read_definition(e: &Item, kind: DefKind) -> Result<Definition, ParseError> {
             },
             "preconditions" => conditions = strings(m, "precondition")?,
             "effects" => effects = strings(m, "effect")?,
+            "on_failure" => on_failure = Some(strings(m, "on_failure literal")?),
             "arg_roles" => {
                 let rm = m.value.value.as_object().ok_or_else(|| {
                     err_at(
@@ -419,21 +429,35 @@ fn read_definition(e: &Item, kind: DefKind) -> Result<Definition, ParseError> {
         def.preconditions.push(f);
     }
     for (text, pos) in effects {
-        let l = formula::parse_literal(&text)
-            .map_err(|e| err_at(formula_pos(pos, e.offset), format!("effect: {}", e.message)))?;
-        let params: Vec<&str> = l
-            .atom
-            .args
-            .iter()
-            .filter_map(|t| match t {
-                formula::Term::Param(p) => Some(p.as_str()),
-                formula::Term::Const(_) => None,
-            })
-            .collect();
-        check_params(&def, params, pos)?;
+        let l = literal(&def, &text, pos, "effect")?;
         def.effects.push(l);
     }
+    if let Some(list) = on_failure {
+        let mut lits = Vec::new();
+        for (text, pos) in list {
+            lits.push(literal(&def, &text, pos, "on_failure")?);
+        }
+        def.on_failure = Some(lits);
+    }
     Ok(def)
+}
+
+/// Parses one effect-like literal of `def` (an `"effects"` or `"on_failure"` entry) and checks that its
+/// `@` parameters are arguments of the definition.
+fn literal(def: &Definition, text: &str, pos: Pos, what: &str) -> Result<Literal, ParseError> {
+    let l = formula::parse_literal(text)
+        .map_err(|e| err_at(formula_pos(pos, e.offset), format!("{what}: {}", e.message)))?;
+    let params: Vec<&str> = l
+        .atom
+        .args
+        .iter()
+        .filter_map(|t| match t {
+            formula::Term::Param(p) => Some(p.as_str()),
+            formula::Term::Const(_) => None,
+        })
+        .collect();
+    check_params(def, params, pos)?;
+    Ok(l)
 }
 
 fn check_params(def: &Definition, params: Vec<&str>, pos: Pos) -> Result<(), ParseError> {

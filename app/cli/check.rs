@@ -1,4 +1,7 @@
 //! `bt-builder check`: parse the tree, validate the scene, verify the tree against the scene.
+//!
+//! Exit status: 0 when there is no error (warnings only, or nothing), 1 with at least one error in the scene
+//! or the tree, 2 when an input cannot be read.
 
 use super::{load, EXIT_FINDINGS, EXIT_OK, EXIT_UNREADABLE};
 use crate::scene::{validate, Scene, Severity};
@@ -6,7 +9,8 @@ use crate::verify::verify;
 use serde_json::json;
 use std::path::Path;
 
-/// Checks `tree` against the scene in `scene_dir`; see [`super::Command::Check`] for exit codes.
+/// Checks `tree` against the scene in `scene_dir`: 0 without errors (warnings only are fine), 1 with
+/// errors, 2 when an input cannot be read (see [`super::Command::Check`]).
 pub fn run(tree: &Path, scene_dir: &Path, as_json: bool) -> i32 {
     let scene = match Scene::load_dir(scene_dir) {
         Ok(s) => s,
@@ -72,7 +76,9 @@ pub fn run(tree: &Path, scene_dir: &Path, as_json: bool) -> i32 {
             println!("{errors} error(s), {warnings} warning(s)");
         }
     }
-    if errors + warnings == 0 {
+    // Warnings (for example a precondition that holds unless an earlier action failed part-way) are
+    // shown but do not fail the check; errors do.
+    if errors == 0 {
         EXIT_OK
     } else {
         EXIT_FINDINGS

@@ -49,7 +49,7 @@ pub struct Cli {
 pub enum Command {
     /// Parse a tree, validate the scene, and verify the tree against the scene's actions and objects.
     ///
-    /// Exit status: 0 when clean, 1 with findings, 2 when an input cannot be read.
+    /// Exit status: 0 without errors (warnings only are fine), 1 with errors, 2 when an input cannot be read.
     Check {
         /// The tree file (MDSL, Mistreevous JSON or BehaviorTree.CPP XML; told apart by extension or content).
         tree: PathBuf,

@@ -2,7 +2,7 @@
 //! over the states the flow analysis found reaching each leaf.
 
 use super::flow::binder;
-use super::state::{eval, Hand, Loc, States, Sym, Tri};
+use super::state::{eval, judge, Hand, Loc, States, Sym, Tri, Verdict};
 use super::{call_label, finding_at, Finding, Severity, CURRENT_LOCATION};
 use crate::actions::{ActionSet, ArgRole, DefKind, Formula, Predicate, Term};
 use crate::scene::Environment;
@@ -300,6 +300,11 @@ fn role_noun(r: ArgRole) -> &'static str {
 }
 
 /// Checks every leaf's preconditions in every state that reaches it.
+///
+/// A precondition false in some state (whatever any failed action did), or unknown for a reason other than
+/// a failed action, is an error with the shortest path to such a state. One that is false only in some of
+/// the possibilities a failed action left is a warning naming that action; it is reported only when no
+/// state makes it an error.
 pub(crate) fn preconditions(
     tree: &Tree,
     actions: &ActionSet,
@@ -318,31 +323,56 @@ pub(crate) fn preconditions(
             continue;
         };
         let bind = binder(def, &call.args);
+        let label = call_label(&call.name, &call.args);
         for f in &def.preconditions {
-            let results: Vec<(&Sym, &Vec<String>, Tri)> = states
-                .iter()
-                .map(|(s, p)| (s, p, eval(env, f, s, &bind)))
-                .collect();
-            let bad: Vec<&(&Sym, &Vec<String>, Tri)> =
-                results.iter().filter(|(_, _, t)| *t != Tri::True).collect();
-            let Some(witness) = bad.iter().min_by_key(|(_, p, _)| p.len()) else {
-                continue;
-            };
-            let definite = results.iter().all(|(_, _, t)| *t == Tri::False);
-            let msg = describe(env, f, witness.0, definite, &bind);
-            out.push(finding_at(
-                tree,
-                id,
-                Severity::Error,
-                format!("{}: {msg}", call_label(&call.name, &call.args)),
-                witness.1.clone(),
-            ));
+            // The error witness (state, path) and the warning witness (scenarios, path), shortest path each.
+            let mut error: Option<(Sym, &Vec<String>)> = None;
+            let mut warning: Option<(Vec<String>, &Vec<String>)> = None;
+            let mut definite = true;
+            for (s, p) in states.iter() {
+                let j = judge(env, f, s, &bind);
+                if j.verdict != Verdict::Fails || j.doubted {
+                    definite = false;
+                }
+                match j.verdict {
+                    Verdict::Holds => {}
+                    Verdict::Fails | Verdict::Unknown => {
+                        if error.as_ref().is_none_or(|(_, q)| p.len() < q.len()) {
+                            error = Some((j.witness.unwrap_or_else(|| s.clone()), p));
+                        }
+                    }
+                    Verdict::Doubt(why) => {
+                        if warning.as_ref().is_none_or(|(_, q)| p.len() < q.len()) {
+                            warning = Some((why, p));
+                        }
+                    }
+                }
+            }
+            if let Some((witness, path)) = error {
+                let msg = describe(env, f, &witness, definite, &bind);
+                out.push(finding_at(
+                    tree,
+                    id,
+                    Severity::Error,
+                    format!("{label}: {msg}"),
+                    path.clone(),
+                ));
+            } else if let Some((why, path)) = warning {
+                let text = f.render(&|t| bind(t).unwrap_or_else(|| t.to_string()));
+                out.push(finding_at(
+                    tree,
+                    id,
+                    Severity::Warning,
+                    format!("{label}: {text} holds unless {}", why.join(", or ")),
+                    path.clone(),
+                ));
+            }
         }
     }
     out
 }
 
-/// Says why a precondition fails in state `s`, in the user's terms.
+/// Says why a precondition fails in state `s` (its parts known), in the user's terms.
 fn describe(
     env: &Environment,
     f: &Formula,
@@ -371,25 +401,28 @@ fn describe(
             match a.predicate {
                 Predicate::Holding => {
                     let o = arg(0);
-                    match &s.hand {
+                    match s.hand() {
                         Hand::Empty => format!("'{o}' {not} in hand (the hand {is} empty)"),
-                        Hand::Holding(h) => format!("'{o}' {not} in hand ({})", holds(h)),
+                        Hand::Holding(h) => format!("'{o}' {not} in hand ({})", holds(&h)),
                         Hand::Unknown => {
                             format!("'{o}' may not be in hand (what the hand holds is unknown)")
                         }
                     }
                 }
-                Predicate::HandEmpty => match &s.hand {
-                    Hand::Holding(h) => format!("the hand {is} full ({})", holds(h)),
+                Predicate::HandEmpty => match s.hand() {
+                    Hand::Holding(h) => format!("the hand {is} full ({})", holds(&h)),
                     _ => "the hand may be full (what it holds is unknown)".to_string(),
                 },
                 Predicate::RobotAt => {
                     let l = arg(0);
-                    match &s.loc {
+                    match s.loc() {
                         Loc::At(x) if definite => {
                             format!("the robot is not at '{l}' (it is at '{x}')")
                         }
                         Loc::At(x) => format!("the robot may not be at '{l}' (it may be at '{x}')"),
+                        Loc::Between => format!(
+                            "the robot may not be at '{l}' (it may have stopped on its way somewhere)"
+                        ),
                         Loc::Unknown => format!(
                             "the robot may not be at '{l}' (where it is is unknown; go there first)"
                         ),

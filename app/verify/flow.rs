@@ -2,8 +2,9 @@
 //!
 //! Each node maps a set of input states to the states it can succeed with and fail with (`seen` collects
 //! every state observable while it runs, for guards and concurrency). Both outcomes of every condition and
-//! action are followed; loops iterate to a fixed point. The leaves' input states are recorded and checked
-//! against preconditions afterwards (see [`super::checks::preconditions`]).
+//! action are followed (a failed action leaves the parts of the state its effects touch in doubt, see
+//! [`super::state::after_failure`]); loops iterate to a fixed point. The leaves' input states are recorded
+//! and checked against preconditions afterwards (see [`super::checks::preconditions`]).
 
 use super::state::{after_failure, apply_all, Bind, States};
 use super::{call_label, finding_at, Finding, Severity};
@@ -85,9 +86,19 @@ impl<'a> Flow<'a> {
                         let bind = binder(def, &call.args);
                         let bind: &Bind = &bind;
                         let env = self.env;
+                        let on_failure = def.on_failure.as_deref();
                         (
                             input.flat_map(|s| vec![apply_all(env, &def.effects, s, bind)]),
-                            input.flat_map(|s| after_failure(env, &def.effects, s, bind)),
+                            input.flat_map(|s| {
+                                vec![after_failure(
+                                    env,
+                                    &def.effects,
+                                    on_failure,
+                                    &label,
+                                    s,
+                                    bind,
+                                )]
+                            }),
                         )
                     }
                     None => (input.clone(), input.clone()),

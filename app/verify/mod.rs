@@ -15,18 +15,19 @@
 //!   more than one branch (a warning: one robot does one thing at a time).
 //!
 //! # Path checks (preconditions on every path)
-//! The main root is interpreted abstractly over sets of symbolic states (robot location known or unknown,
-//! hand empty / holding X / unknown, assets open or closed), each with the shortest path of outcomes that
-//! reaches it. Both outcomes of every action and condition are followed. Semantics:
+//! The main root is interpreted abstractly over sets of symbolic states (robot location, what the hand
+//! holds, which assets are open), each with the shortest path of outcomes that reaches it. Both outcomes
+//! of every action and condition are followed. Semantics (memory-based, as Mistreevous runs trees):
 //! - **success** of a node applies its definition's effects;
-//! - **failure of an action** (decided here, not in the files): every state component its effects touch
-//!   is *either unchanged or as the effects set it* — the action may have got part of the way — and an
-//!   action that moves the robot may also have stopped between places (location unknown). So a failed
-//!   `PickUp(cup)` leaves the hand empty or holding the cup, a failed `ThrowAway(cup)` leaves the cup in
-//!   hand or gone, a failed `PourIntoBucket` leaves the cup in hand. Conditions without effects change
-//!   nothing either way;
-//! - sequence / selector: children in order, stopping at the first failure / success; unreachable
-//!   children are not analysed;
+//! - **failure of an action**: what its effects did is unknown. Every part of the state its effects touch
+//!   is *in doubt* — unchanged (it failed before getting there) or as the effects set it (it got that far)
+//!   — and an action that moves the robot may also have stopped on the way. Each possibility carries a
+//!   sentence naming the action ("ThrowAway(cup, ...) let go of 'cup' before failing"). A definition may
+//!   declare what a failure leaves with `"on_failure"` (e.g. `["holding(@object)"]`): the parts it names
+//!   are then known. Conditions without effects change nothing either way (a failed VisualCheck is an
+//!   answer, not a doubt);
+//! - sequence / selector: children in order, stopping at the first failure / success (a selector's later
+//!   children run only after the earlier ones failed); unreachable children are not analysed;
 //! - retry / repeat: the child again from the failure / success states, iterated to a fixed point (at
 //!   most the given count); an unbounded retry never fails, an unbounded repeat never succeeds;
 //! - flip swaps outcomes, succeed / fail merge them; lotto may pick any child; wait succeeds (an unbounded
@@ -35,19 +36,29 @@
 //!   running (a fixed point), and the outcomes are joined;
 //! - a `while` / `until` guard may abort its node in any state seen while it runs.
 //!
-//! A precondition is reported when some state reaching the node does not satisfy it (unknown counts as not
-//! satisfied), with the path to that state. The robot starts with an empty hand at an unknown location
-//! unless the scene's `simulation.robot` says otherwise ([`Options::from_environment`]).
+//! # Three-valued preconditions: errors and warnings
+//! In each state reaching a leaf, each precondition is true, false, or unknown, looking into every
+//! combination of the values a failed action may have left:
+//! - **false** in some state whatever the failed actions did (e.g. ThrowAway before any PickUp), or
+//!   **unknown for another reason** (the start location is unknown, the hand holds "a cup" and `cup_1` is
+//!   wanted, a `$property` argument): an **error**, with the path to that state;
+//! - false only in some of the possibilities a failed action left: a **warning** that names the action
+//!   ("holding(cup) holds unless ThrowAway(cup, trash_can, trash_area) let go of 'cup' before failing"),
+//!   with the path through that failure. It is reported only when no state makes the precondition an
+//!   error.
 //!
-//! # The paper's tree and the retry hazard
-//! In the paper's tree a retry of the main sequence can start with the cup still in hand: when
-//! PourIntoBucket fails, or when both visual checks come out false, or when ThrowAway fails before letting
-//! go. A PickUp requiring `hand_empty` would then be flagged, and rightly so for an executor that grasps
-//! again. This project resolves it in the definitions: PickUp's precondition is
-//! `hand_empty or holding(@object)` and the executor must treat a PickUp of the object already in hand as
-//! done (succeed at once). The retry then re-examines the cup in hand, which is what the template intends,
-//! and the paper's tree verifies clean honestly; picking up a *different* object with a full hand is still
-//! reported.
+//! The robot starts with an empty hand at an unknown location unless the scene's `simulation.robot` says
+//! otherwise ([`Options::from_environment`]).
+//!
+//! # The paper's tree
+//! The paper's cafe tree — PickUp, then a selector whose first child checks for liquid, pours and throws
+//! the cup away and whose else child is a plain ThrowAway, inside the GoalCheck + retry template — has no
+//! error: the else ThrowAway runs after the visual check failed (cup in hand), after PourIntoBucket failed
+//! (its effects do not touch the hand, so the cup is still in it) or after the first ThrowAway failed;
+//! only the last leaves the hand in doubt, so it is one warning naming that ThrowAway. A retry can start with the cup in hand; PickUp's
+//! precondition in this project's definitions is `hand_empty or holding(@object)` and the executor treats
+//! a PickUp of the object already in hand as done, so the retry re-examines the cup in hand, which is what
+//! the template intends. Picking up a *different* object with a full hand is still reported.
 
 mod checks;
 mod flow;
@@ -149,18 +160,18 @@ pub fn verify_with(
     let mut out = checks::nodes(tree, actions, env);
     if !options.skip_paths {
         if let Some(root) = tree.main_root() {
-            let start = Sym {
-                loc: match &options.initial_location {
+            let start = Sym::known(
+                match &options.initial_location {
                     Some(l) => Loc::At(l.clone()),
                     None => Loc::Unknown,
                 },
-                hand: match &options.initial_hand {
+                match &options.initial_hand {
                     HandStart::Empty => Hand::Empty,
                     HandStart::Holding(h) => Hand::Holding(h.clone()),
                     HandStart::Unknown => Hand::Unknown,
                 },
-                open: flow::initial_open(env),
-            };
+                flow::initial_open(env),
+            );
             let mut f = flow::Flow::new(tree, actions, env);
             f.run(root, &States::single(start));
             out.extend(checks::preconditions(tree, actions, env, &f.incoming));
