@@ -14,6 +14,7 @@ mod mdsl;
 mod model;
 mod model_faults;
 mod planner;
+mod planner_paper;
 mod properties;
 mod published;
 mod render;

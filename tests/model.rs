@@ -103,6 +103,7 @@ fn openai_request_has_the_exact_shape_and_bearer_key() {
             Message::text(Role::Assistant, "A cup."),
         ],
         temperature: Some(0.2),
+        top_p: Some(0.5),
         max_tokens: Some(300),
     };
     let (r, events) = run(&p, &req, false);
@@ -137,6 +138,7 @@ fn openai_request_has_the_exact_shape_and_bearer_key() {
             ],
             "stream": false,
             "temperature": 0.2,
+            "top_p": 0.5,
             "max_tokens": 300
         })
     );
@@ -680,6 +682,7 @@ fn recording_round_trip_replays_and_never_holds_the_key() {
             },
         ],
         temperature: Some(0.0),
+        top_p: None,
         max_tokens: None,
     };
     assert_eq!(

@@ -824,7 +824,9 @@ fn the_first_turn_is_the_pre_prompt_and_a_good_reply_is_accepted() {
     let mut c = conversation(Settings::default());
     let req = c.ask("throw away all cups on the table", None).unwrap();
     assert_eq!(req.messages.len(), 12);
-    assert_eq!(req.temperature, Some(0.0));
+    // The paper's sampling: temperature 0.2, top_p 0.5.
+    assert_eq!(req.temperature, Some(0.2));
+    assert_eq!(req.top_p, Some(0.5));
     assert!(c.is_pending());
     match c.receive(PAPER_REPLY) {
         TurnOutcome::Accepted {
@@ -865,12 +867,17 @@ fn rejected_replies_leave_the_versions_alone() {
     let versions = c.versions().to_vec();
     c.ask("do it differently", None).unwrap();
     match c.receive(UNPARSABLE) {
-        TurnOutcome::Rejected { reason, feedback } => {
+        TurnOutcome::Rejected {
+            reason,
+            feedback,
+            unverified,
+        } => {
             assert!(
                 reason.contains("unterminated string starting at 1:38"),
                 "{reason}"
             );
             assert!(feedback.is_none(), "no consent, no automatic feedback");
+            assert!(unverified.is_none(), "nothing compiled, nothing to keep");
         }
         other => panic!("{other:?}"),
     }
@@ -881,6 +888,7 @@ fn rejected_replies_leave_the_versions_alone() {
         TurnOutcome::Rejected {
             reason,
             feedback: None,
+            unverified,
         } => {
             assert!(
                 reason.contains("ThrowAway(cup, trash_can, trash_area)"),
@@ -888,6 +896,12 @@ fn rejected_replies_leave_the_versions_alone() {
             );
             assert!(reason.contains("Fly"), "{reason}");
             assert!(reason.starts_with("the tree has 2 errors:"), "{reason}");
+            // The tree compiled: it is kept with its findings, for the user to load anyway.
+            let u = unverified.expect("the compiled tree is kept");
+            assert!(u.mdsl.contains("action [Fly, \"moon\"]"), "{}", u.mdsl);
+            assert_eq!(u.instruction, "try again");
+            assert_eq!(u.reply, UNVERIFIABLE);
+            assert!(u.findings.len() >= 2, "{:?}", u.findings);
         }
         other => panic!("{other:?}"),
     }
@@ -921,6 +935,7 @@ fn automatic_feedback_is_bounded_and_quotes_the_problem() {
             TurnOutcome::Rejected {
                 feedback: Some(req),
                 reason,
+                ..
             } => {
                 rounds += 1;
                 let last = req.messages.last().unwrap();
@@ -1079,7 +1094,9 @@ fn the_conversation_survives_a_session_file() {
         Settings {
             retries: 10,
             feedback_rounds: 2,
-            auto_feedback: false
+            auto_feedback: false,
+            temperature: 0.2,
+            top_p: 0.5,
         }
     );
     // clear() starts over with the pre-prompt.

@@ -215,3 +215,100 @@ fn a_model_that_never_says_yes_is_stopped_by_the_model_call_limit() {
     assert_eq!(server.requests().len(), 2, "no call beyond the limit");
     let _ = std::fs::remove_file(&tree);
 }
+
+/// Throws a cup away before picking it up: it compiles, the verifier finds an error.
+const UNVERIFIED_REPLY: &str = "Let's think step by step: the cups go straight into the trash.\n```python\n{\n    \"MAIN_SEQUENCE\": 'action [ThrowAway, \"cup\", \"trash_can\", \"trash_area\"]',\n    \"ULTIMATE_GOAL\": \"there are no cups on the table\",\n    \"WHERE_TO_CHECK_GOAL\": \"table_area\"\n}\n```";
+
+#[test]
+fn a_tree_with_verifier_errors_is_shown_and_can_be_loaded_anyway_as_unverified() {
+    let server = TestServer::start(|_, _| Reply::completion(UNVERIFIED_REPLY));
+    let mut h = app(&server);
+    let before = h.state().document().text.clone();
+    send_chat(&mut h, "throw away the cups");
+    until(&mut h, |e| {
+        e.iter().any(|x| matches!(x, ChatEntry::Unverified { .. }))
+    });
+    // The paper's sampling goes out by default.
+    let body = server.requests()[0].json();
+    assert_eq!(body["temperature"], serde_json::json!(0.2));
+    assert_eq!(body["top_p"], serde_json::json!(0.5));
+    // Shown with its findings; the tree stays until the user says so.
+    let findings = h
+        .state()
+        .chat_entries()
+        .iter()
+        .find_map(|x| match x {
+            ChatEntry::Unverified {
+                findings, version, ..
+            } => {
+                assert_eq!(*version, None);
+                Some(findings.clone())
+            }
+            _ => None,
+        })
+        .unwrap();
+    assert!(
+        findings.contains("ThrowAway(cup, trash_can, trash_area)"),
+        "{findings}"
+    );
+    assert_eq!(h.state().document().text, before);
+    assert!(h.state().chat_versions_unverified().is_empty());
+    h.run_steps(2);
+    h.get_by_label("Load anyway").click();
+    h.run_steps(2);
+    let text = h.state().document().text.clone();
+    assert!(
+        text.contains("action [ThrowAway, \"cup\", \"trash_can\", \"trash_area\"]")
+            && text.contains("retry [10]"),
+        "{text}"
+    );
+    assert_eq!(h.state().chat_versions_unverified(), vec![true]);
+    assert!(h.state().chat_entries().iter().any(|x| matches!(
+        x,
+        ChatEntry::Unverified {
+            version: Some(0),
+            ..
+        }
+    )));
+    // Marked in the versions bar and in the chat line.
+    h.get_by_label("v1 (unverified)");
+    h.get_by_label("⚠ Tree version 1 loaded UNVERIFIED: fix the errors by hand.");
+    assert!(h.query_by_label("Load anyway").is_none(), "loaded once");
+    // The editor's verifier shows the error the person is to fix.
+    assert!(
+        h.state()
+            .document()
+            .findings
+            .iter()
+            .any(|f| f.severity == bt_builder::scene::Severity::Error),
+        "{:?}",
+        h.state().document().findings
+    );
+}
+
+#[test]
+fn the_chat_settings_hold_temperature_and_top_p() {
+    let server = TestServer::start(|_, _| Reply::completion(GOOD));
+    let mut h = app(&server);
+    h.get_by_label("⚙ Settings").click();
+    h.run_steps(2);
+    h.get_by_label("Temperature");
+    h.get_by_label("top_p");
+    let s = h.state_mut().model_settings_mut();
+    assert_eq!(s.planner.temperature, 0.2);
+    assert_eq!(s.planner.top_p, 0.5);
+    s.planner.temperature = 0.6;
+    s.planner.top_p = 0.8;
+    h.state_mut().chat_mut().show_settings = false;
+    h.run_steps(2);
+    send_chat(&mut h, "throw away the cup");
+    until(&mut h, |e| {
+        e.iter().any(|x| matches!(x, ChatEntry::Accepted { .. }))
+    });
+    let body = server.requests()[0].json();
+    assert_eq!(body["temperature"], serde_json::json!(0.6));
+    assert_eq!(body["top_p"], serde_json::json!(0.8));
+    // Kept in the session.
+    let json = serde_json::to_string(&h.state_mut().chat_mut().session()).unwrap();
+    assert!(json.contains("\"top_p\":0.8"), "{json}");
+}

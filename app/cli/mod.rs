@@ -136,8 +136,10 @@ pub enum Command {
     /// Print exactly the messages the planner would send to the model for an instruction in a scene.
     ///
     /// Prompts come from --prompts, else $BT_BUILDER_PROMPTS, else ./prompts when it exists, else the
-    /// built-in set; files in the scene's prompts/ folder replace single parts. Exit status: 0 when
-    /// printed, 2 when the scene or a prompt file cannot be read.
+    /// built-in set; files in the scene's prompts/ folder replace single parts. The folder may be in this
+    /// project's layout or the paper's published one (role_prompt.txt, ...). Standard error says which
+    /// file each part came from. Exit status: 0 when printed, 2 when the scene or a prompt file cannot
+    /// be read.
     Prompt {
         /// The scene folder (environment.json, actions.json5, optional prompts/ overrides).
         #[arg(long)]
@@ -145,7 +147,8 @@ pub enum Command {
         /// The user's instruction, e.g. "throw away all cups on the table".
         #[arg(long)]
         instruction: String,
-        /// A folder holding every prompt file (system.txt, role.txt, ...).
+        /// A prompt folder: this project's (system.txt, role.txt, ...) or the paper's (system.txt,
+        /// role_prompt.txt, ..., query.txt).
         #[arg(long)]
         prompts: Option<PathBuf>,
         /// The retry count of the compiled template shown in the output prompt.
@@ -160,7 +163,8 @@ pub enum Command {
     ///
     /// With OPENAI_API_KEY (or OPENAI_BASE_URL) set the OpenAI-compatible provider is the default.
     /// Exit status: 0 with a verified tree written, 1 when no usable tree came out (the reasons are
-    /// printed), 2 when an input cannot be read or the model cannot be reached.
+    /// printed; with --keep-unverified a tree the verifier objected to is written all the same), 2 when
+    /// an input cannot be read or the model cannot be reached.
     Plan {
         /// The scene folder.
         #[arg(long)]
@@ -174,7 +178,8 @@ pub enum Command {
         /// Write the tree (MDSL) here, atomically; standard output when absent.
         #[arg(short, long)]
         output: Option<PathBuf>,
-        /// The prompts folder (else BT_BUILDER_PROMPTS, ./prompts, built-in).
+        /// The prompts folder, this project's layout or the paper's (else BT_BUILDER_PROMPTS, ./prompts,
+        /// built-in).
         #[arg(long)]
         prompts: Option<PathBuf>,
         /// The retry count of the compiled template.
@@ -183,6 +188,16 @@ pub enum Command {
         /// Send an unusable reply's reasons back to the model, at most this many times.
         #[arg(long, default_value_t = 0)]
         feedback: u32,
+        /// Sampling temperature of the plan requests (the paper's code uses 0.2).
+        #[arg(long, default_value_t = crate::planner::DEFAULT_TEMPERATURE)]
+        temperature: f32,
+        /// Nucleus sampling of the plan requests, in (0, 1] (the paper's code uses 0.5).
+        #[arg(long, default_value_t = crate::planner::DEFAULT_TOP_P)]
+        top_p: f32,
+        /// When the reply compiles but the verifier finds errors, write that tree all the same, marked
+        /// unverified in a comment (exit status 1, the findings on standard error), to fix by hand.
+        #[arg(long)]
+        keep_unverified: bool,
         /// Save every request and reply to this file (no credentials), for replay.
         #[arg(long)]
         record: Option<PathBuf>,
@@ -314,6 +329,9 @@ pub fn main() -> i32 {
             prompts,
             retries,
             feedback,
+            temperature,
+            top_p,
+            keep_unverified,
             record,
             no_stream,
         }) => plan::run(&plan::PlanArgs {
@@ -324,6 +342,9 @@ pub fn main() -> i32 {
             prompts,
             retries,
             feedback,
+            temperature,
+            top_p,
+            keep_unverified,
             record,
             stream: !no_stream,
         }),

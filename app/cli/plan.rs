@@ -1,11 +1,13 @@
 //! `bt-builder plan`: one planning turn without the app. The instruction goes to the model with the
 //! scene's pre-prompt; the reply is parsed, compiled into the goal-check template and verified; with
-//! `--feedback N` an unusable reply goes back to the model with the reasons, at most N times.
+//! `--feedback N` an unusable reply goes back to the model with the reasons, at most N times. With
+//! `--keep-unverified` a reply that compiled but has verifier errors is written all the same, marked
+//! unverified, so the person can fix it by hand (exit status 1).
 
 use super::provider::{choose, Chosen};
 use super::{EXIT_FINDINGS, EXIT_OK, EXIT_UNREADABLE};
 use crate::model::{spawn, CallEvent};
-use crate::planner::{load_prompts, Conversation, Settings, TurnOutcome};
+use crate::planner::{load_prompts, Conversation, Settings, TurnOutcome, Unverified};
 use crate::scene::Scene;
 use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
@@ -26,10 +28,47 @@ pub struct PlanArgs {
     pub retries: u32,
     /// Automatic feedback rounds after an unusable reply (0: none).
     pub feedback: u32,
+    /// Sampling temperature of the plan requests.
+    pub temperature: f32,
+    /// Nucleus sampling (`top_p`) of the plan requests.
+    pub top_p: f32,
+    /// Write a tree the verifier objected to, marked unverified (exit 1).
+    pub keep_unverified: bool,
     /// Save the exchanges here.
     pub record: Option<PathBuf>,
     /// Stream the reply's text to standard error as it arrives.
     pub stream: bool,
+}
+
+/// The unverified tree's text: a comment saying so and listing the findings, then the tree.
+fn unverified_text(u: &Unverified) -> String {
+    let mut out = String::from("/*\n * UNVERIFIED: the model's tree");
+    if !u.instruction.is_empty() {
+        out.push_str(&format!(" for \"{}\"", u.instruction.replace('\n', " ")));
+    }
+    out.push_str(", written although the verifier found errors;\n * fix them by hand:\n");
+    for f in &u.findings {
+        let line = f.to_string().replace("*/", "* /").replace('\n', " ");
+        out.push_str(&format!(" * - {line}\n"));
+    }
+    out.push_str(" */\n");
+    out.push_str(&u.mdsl);
+    out
+}
+
+/// Writes `text` to `path` atomically, or to standard output without a path; false when it failed.
+fn write_out(path: Option<&std::path::Path>, text: &str, what: &str) -> bool {
+    match path {
+        Some(path) => {
+            if let Err(e) = crate::scene::write_atomic(path, text.as_bytes()) {
+                eprintln!("{}: cannot write: {e}", path.display());
+                return false;
+            }
+            eprintln!("wrote the {what} to {}", path.display());
+        }
+        None => print!("{text}"),
+    }
+    true
 }
 
 fn finish(chosen: &Chosen, code: i32) -> i32 {
@@ -68,12 +107,34 @@ pub fn run(a: &PlanArgs) -> i32 {
             return EXIT_UNREADABLE;
         }
     };
+    if !a.temperature.is_finite() || a.temperature < 0.0 {
+        eprintln!(
+            "bt-builder plan: --temperature must be a number from 0 up, not {}",
+            a.temperature
+        );
+        return EXIT_UNREADABLE;
+    }
+    if !(a.top_p > 0.0 && a.top_p <= 1.0) {
+        eprintln!(
+            "bt-builder plan: --top-p must be above 0 and at most 1, not {}",
+            a.top_p
+        );
+        return EXIT_UNREADABLE;
+    }
     let settings = Settings {
         retries: a.retries,
         feedback_rounds: a.feedback,
         auto_feedback: a.feedback > 0,
+        temperature: a.temperature,
+        top_p: a.top_p,
     };
-    let mut conv = Conversation::new(prompts, scene.environment, scene.actions, settings);
+    // The node-definition file's own text, for the paper's NODE_DEFINITION_PLACEHOLDER.
+    let actions_file = crate::scene::find_scene_files(&a.scene)
+        .ok()
+        .and_then(|f| std::fs::read_to_string(f.actions).ok());
+    let mut conv = Conversation::new(prompts, scene.environment, scene.actions, settings)
+        .with_actions_file(actions_file);
+    let mut kept: Option<Box<Unverified>> = None;
     let mut req = match conv.ask(&a.instruction, None) {
         Ok(r) => r,
         Err(e) => {
@@ -107,20 +168,20 @@ pub fn run(a: &PlanArgs) -> i32 {
                 for w in &warnings {
                     eprintln!("warning: {w}");
                 }
-                match &a.output {
-                    Some(path) => {
-                        if let Err(e) = crate::scene::write_atomic(path, mdsl.as_bytes()) {
-                            eprintln!("{}: cannot write: {e}", path.display());
-                            return finish(&chosen, EXIT_UNREADABLE);
-                        }
-                        eprintln!("wrote the verified tree to {}", path.display());
-                    }
-                    None => print!("{mdsl}"),
+                if !write_out(a.output.as_deref(), &mdsl, "verified tree") {
+                    return finish(&chosen, EXIT_UNREADABLE);
                 }
                 return finish(&chosen, EXIT_OK);
             }
-            TurnOutcome::Rejected { reason, feedback } => {
+            TurnOutcome::Rejected {
+                reason,
+                feedback,
+                unverified,
+            } => {
                 eprintln!("the model's reply gave no usable tree:\n{reason}");
+                if unverified.is_some() {
+                    kept = unverified;
+                }
                 match feedback {
                     Some(f) => {
                         eprintln!("sending the reasons back to the model");
@@ -131,6 +192,24 @@ pub fn run(a: &PlanArgs) -> i32 {
                             eprintln!(
                                 "(--feedback N sends the reasons back to the model up to N times)"
                             );
+                        }
+                        match (&kept, a.keep_unverified) {
+                            (Some(u), true) => {
+                                for f in &u.findings {
+                                    eprintln!("{f}");
+                                }
+                                if !write_out(
+                                    a.output.as_deref(),
+                                    &unverified_text(u),
+                                    "UNVERIFIED tree (fix the errors above by hand)",
+                                ) {
+                                    return finish(&chosen, EXIT_UNREADABLE);
+                                }
+                            }
+                            (Some(_), false) => eprintln!(
+                                "(the reply compiled: --keep-unverified writes its tree all the same, to fix by hand)"
+                            ),
+                            (None, _) => {}
                         }
                         return finish(&chosen, EXIT_FINDINGS);
                     }

@@ -2,7 +2,7 @@
 
 use super::{EXIT_OK, EXIT_UNREADABLE};
 use crate::model::message_json;
-use crate::planner::{build_plan_messages, load_prompts, messages_text};
+use crate::planner::{build_plan_messages_with, load_prompts, messages_text};
 use crate::scene::Scene;
 use serde_json::Value;
 use std::path::Path;
@@ -10,7 +10,7 @@ use std::path::Path;
 /// Builds the first plan request for `instruction` in the scene at `scene_dir` and prints its messages:
 /// as text (`=== role ===` headers) or, with `as_json`, as the OpenAI `messages` array. Prompts come from
 /// `prompts_dir`, else `BT_BUILDER_PROMPTS`, else `./prompts`, else the built-in set, with the scene's
-/// `prompts/` overrides on top.
+/// `prompts/` overrides on top; standard error lists where each part came from.
 pub fn run(
     scene_dir: &Path,
     instruction: &str,
@@ -32,10 +32,18 @@ pub fn run(
             return EXIT_UNREADABLE;
         }
     };
-    let messages = match build_plan_messages(
+    for (part, origin) in prompts.origins() {
+        eprintln!("{:<16} {origin}", format!("{part}:"));
+    }
+    // The node-definition file's own text, for the paper's NODE_DEFINITION_PLACEHOLDER.
+    let actions_file = crate::scene::find_scene_files(scene_dir)
+        .ok()
+        .and_then(|f| std::fs::read_to_string(f.actions).ok());
+    let messages = match build_plan_messages_with(
         &prompts,
         &scene.environment,
         &scene.actions,
+        actions_file.as_deref(),
         instruction,
         retries,
     ) {

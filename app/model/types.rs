@@ -98,6 +98,10 @@ pub struct ChatRequest {
     /// Sampling temperature; the server's default when absent.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub temperature: Option<f32>,
+    /// Nucleus sampling: only the most likely tokens whose probabilities add up to this are drawn from;
+    /// the server's default when absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub top_p: Option<f32>,
     /// Longest reply in tokens; the server's default when absent.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_tokens: Option<u32>,

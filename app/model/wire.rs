@@ -24,8 +24,9 @@ pub fn message_json(m: &Message) -> Value {
     json!({"role": m.role.as_str(), "content": content})
 }
 
-/// The request body for `POST {base}/chat/completions`: `model`, `messages`, `stream`, and `temperature`
-/// and `max_tokens` when the request sets them (a temperature that is not a finite number is left out).
+/// The request body for `POST {base}/chat/completions`: `model`, `messages`, `stream`, and `temperature`,
+/// `top_p` and `max_tokens` when the request sets them (a sampling value that is not a finite number is
+/// left out).
 pub fn request_json(model: &str, req: &ChatRequest, stream: bool) -> Value {
     let mut body = Map::new();
     body.insert("model".into(), Value::String(model.to_string()));
@@ -34,11 +35,13 @@ pub fn request_json(model: &str, req: &ChatRequest, stream: bool) -> Value {
         Value::Array(req.messages.iter().map(message_json).collect()),
     );
     body.insert("stream".into(), Value::Bool(stream));
-    if let Some(t) = req.temperature.filter(|t| t.is_finite()) {
-        // Through the shortest decimal form, so 0.2f32 goes out as 0.2 and not 0.20000000298023224.
-        let v = t.to_string().parse::<f64>().unwrap_or(f64::from(t));
-        if let Some(n) = serde_json::Number::from_f64(v) {
-            body.insert("temperature".into(), Value::Number(n));
+    for (key, value) in [("temperature", req.temperature), ("top_p", req.top_p)] {
+        if let Some(t) = value.filter(|t| t.is_finite()) {
+            // Through the shortest decimal form, so 0.2f32 goes out as 0.2 and not 0.20000000298023224.
+            let v = t.to_string().parse::<f64>().unwrap_or(f64::from(t));
+            if let Some(n) = serde_json::Number::from_f64(v) {
+                body.insert(key.into(), Value::Number(n));
+            }
         }
     }
     if let Some(n) = req.max_tokens {

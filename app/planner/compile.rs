@@ -72,7 +72,9 @@ fn error(line: u32, col: u32, message: impl Into<String>) -> CompileError {
 }
 
 /// Blanks (with spaces, keeping every other character in place) a Markdown fence around the text, `//`
-/// comments outside strings, and turns single-quoted arguments into double-quoted ones.
+/// comments outside strings, turns single-quoted arguments into double-quoted ones, and puts the comma
+/// back between two arguments written without one (`"arg2" "arg3"`, as the paper's examples write them)
+/// in place of the first space between them.
 fn tidy(text: &str) -> String {
     let mut lines: Vec<String> = text.split('\n').map(str::to_string).collect();
     // A fence: the first non-blank line opens with ``` and a later line is ``` alone.
@@ -89,6 +91,8 @@ fn tidy(text: &str) -> String {
     let mut out = String::with_capacity(text.len());
     let mut in_string = false;
     let mut in_block = false;
+    // How deep inside `[...]` the text is (outside strings and comments).
+    let mut brackets = 0usize;
     for (li, line) in lines.iter().enumerate() {
         if li > 0 {
             out.push('\n');
@@ -119,6 +123,14 @@ fn tidy(text: &str) -> String {
                 }
                 if c == '"' {
                     in_string = false;
+                    i += 1;
+                    prev_sig = Some('"');
+                    if missing_comma(&chars, i, brackets) {
+                        out.push(',');
+                        prev_sig = Some(',');
+                        i += 1;
+                    }
+                    continue;
                 }
                 i += 1;
                 continue;
@@ -126,6 +138,14 @@ fn tidy(text: &str) -> String {
             match c {
                 '"' => {
                     in_string = true;
+                    out.push(c);
+                }
+                '[' => {
+                    brackets += 1;
+                    out.push(c);
+                }
+                ']' => {
+                    brackets = brackets.saturating_sub(1);
                     out.push(c);
                 }
                 '/' if next == Some('*') => {
@@ -149,6 +169,11 @@ fn tidy(text: &str) -> String {
                             out.push('"');
                             prev_sig = Some('"');
                             i += k + 2;
+                            if missing_comma(&chars, i, brackets) {
+                                out.push(',');
+                                prev_sig = Some(',');
+                                i += 1;
+                            }
                             continue;
                         }
                         _ => out.push(c),
@@ -163,6 +188,17 @@ fn tidy(text: &str) -> String {
         }
     }
     out
+}
+
+/// Whether `chars[i]` is a space or tab between a string argument that just closed and the next one
+/// opening (inside `[...]`, no comma between them).
+fn missing_comma(chars: &[char], i: usize, brackets: usize) -> bool {
+    brackets > 0
+        && chars.get(i).is_some_and(|c| *c == ' ' || *c == '\t')
+        && matches!(
+            chars[i..].iter().find(|c| !c.is_whitespace()),
+            Some('"') | Some('\'')
+        )
 }
 
 fn blank(line: &str) -> String {

@@ -10,11 +10,17 @@
 //! The first `ask` sends the pre-prompt and the query; later ones send the user's text as it is, or, when
 //! the user changed the tree since the model's last version, `edited_tree.txt` with the current tree so the
 //! model edits that. A reply is parsed, compiled and verified; errors reject it (warnings do not), and a
-//! rejected reply never changes the versions. With the user's consent (`auto_feedback`) a rejection comes
-//! with a feedback request quoting the problems, at most `feedback_rounds` times per user turn.
+//! rejected reply never changes the versions by itself. A reply that compiled but has verifier errors is
+//! not thrown away: the rejection carries its tree ([`Unverified`]), and [`Conversation::keep_unverified`]
+//! makes it a version marked unverified, for the person to fix by hand (the paper keeps a human in the
+//! loop). With the user's consent (`auto_feedback`) a rejection comes with a feedback request quoting the
+//! problems, at most `feedback_rounds` times per user turn.
 //! [`Conversation::cancel`] takes back an unanswered turn (the model call failed or was cancelled).
 
-use super::prompts::{build_plan_messages, PromptError, PromptPart, PromptSet, TEMPERATURE};
+use super::prompts::{
+    build_plan_messages_with, PromptError, PromptPart, PromptSet, DEFAULT_TEMPERATURE,
+    DEFAULT_TOP_P,
+};
 use super::{compile, parse_reply, DEFAULT_RETRIES};
 use crate::actions::ActionSet;
 use crate::format::mdsl;
@@ -25,7 +31,7 @@ use crate::verify::{verify, Finding};
 use serde::{Deserialize, Serialize};
 
 /// How the conversation behaves; kept with it in the session.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct Settings {
     /// The retry count of the compiled template (`retry [N]`).
@@ -34,6 +40,10 @@ pub struct Settings {
     pub feedback_rounds: u32,
     /// Whether the user agreed that unusable replies are sent back to the model automatically.
     pub auto_feedback: bool,
+    /// The sampling temperature of plan requests (the paper's 0.2 by default).
+    pub temperature: f32,
+    /// The nucleus-sampling `top_p` of plan requests (the paper's 0.5 by default).
+    pub top_p: f32,
 }
 
 impl Default for Settings {
@@ -42,11 +52,14 @@ impl Default for Settings {
             retries: DEFAULT_RETRIES,
             feedback_rounds: 2,
             auto_feedback: false,
+            temperature: DEFAULT_TEMPERATURE,
+            top_p: DEFAULT_TOP_P,
         }
     }
 }
 
-/// One tree the model produced and the planner accepted.
+/// One tree the model produced: accepted by the planner, or loaded anyway by the user although the
+/// verifier found errors (`unverified`).
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Version {
     /// The user's text of the turn that led to it (the instruction or the feedback).
@@ -55,6 +68,25 @@ pub struct Version {
     pub mdsl: String,
     /// The model's reply it was compiled from.
     pub reply: String,
+    /// The verifier found errors in it and the user loaded it anyway, to fix it by hand.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub unverified: bool,
+}
+
+/// A reply that compiled into a tree the verifier found errors in: kept so the user can load it anyway
+/// ([`Conversation::keep_unverified`]) instead of losing it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Unverified {
+    /// The user's text of the turn that led to it.
+    pub instruction: String,
+    /// The model's reply.
+    pub reply: String,
+    /// The compiled tree, with positions in `mdsl`.
+    pub tree: Tree,
+    /// The tree as canonical MDSL.
+    pub mdsl: String,
+    /// Every finding of the verifier (errors and warnings; positions in `mdsl`).
+    pub findings: Vec<Finding>,
 }
 
 /// A turn asked but not yet answered.
@@ -99,12 +131,15 @@ pub enum TurnOutcome {
         /// The verifier's warnings (positions in `mdsl`).
         warnings: Vec<Finding>,
     },
-    /// The reply could not be used; the versions are unchanged.
+    /// The reply could not be used as it is; the versions are unchanged.
     Rejected {
         /// Why: the parse, compile or verify messages.
         reason: String,
         /// The automatic feedback request to send, when the user agreed to it and rounds remain.
         feedback: Option<ChatRequest>,
+        /// The tree, when the reply compiled and only the verifier objected (load it with
+        /// [`Conversation::keep_unverified`]).
+        unverified: Option<Box<Unverified>>,
     },
 }
 
@@ -114,6 +149,8 @@ pub struct Conversation {
     prompts: PromptSet,
     environment: Environment,
     actions: ActionSet,
+    /// The raw text of the scene's node-definition file, for the paper's `NODE_DEFINITION_PLACEHOLDER`.
+    actions_file: Option<String>,
     data: ConversationData,
 }
 
@@ -158,8 +195,17 @@ impl Conversation {
             prompts,
             environment,
             actions,
+            actions_file: None,
             data,
         }
+    }
+
+    /// This conversation with the raw text of the scene's node-definition file (`actions.json5`), which
+    /// the paper's `NODE_DEFINITION_PLACEHOLDER` stands for; without it that text is rendered from the
+    /// definitions.
+    pub fn with_actions_file(mut self, text: Option<String>) -> Conversation {
+        self.actions_file = text;
+        self
     }
 
     /// The persistent data, for saving.
@@ -228,9 +274,11 @@ impl Conversation {
     }
 
     fn request(&self) -> ChatRequest {
+        let s = &self.data.settings;
         ChatRequest {
             messages: self.data.history.clone(),
-            temperature: Some(TEMPERATURE),
+            temperature: Some(s.temperature).filter(|t| t.is_finite() && *t >= 0.0),
+            top_p: Some(s.top_p).filter(|p| p.is_finite() && *p > 0.0 && *p <= 1.0),
             max_tokens: None,
         }
     }
@@ -267,10 +315,11 @@ impl Conversation {
         self.cancel();
         let before = self.data.history.len();
         if self.data.history.is_empty() {
-            let messages = build_plan_messages(
+            let messages = build_plan_messages_with(
                 &self.prompts,
                 &self.environment,
                 &self.actions,
+                self.actions_file.as_deref(),
                 text,
                 self.data.settings.retries,
             )?;
@@ -308,6 +357,7 @@ impl Conversation {
                     instruction,
                     mdsl: mdsl.clone(),
                     reply: reply_text.to_string(),
+                    unverified: false,
                 });
                 let version_index = self.data.versions.len() - 1;
                 self.data.current = Some(version_index);
@@ -318,7 +368,19 @@ impl Conversation {
                     warnings,
                 }
             }
-            Err(reason) => {
+            Err((reason, compiled)) => {
+                let unverified = compiled.map(|(tree, mdsl, findings)| {
+                    Box::new(Unverified {
+                        instruction: pending
+                            .as_ref()
+                            .map(|p| p.instruction.clone())
+                            .unwrap_or_default(),
+                        reply: reply_text.to_string(),
+                        tree,
+                        mdsl,
+                        findings,
+                    })
+                });
                 let settings = &self.data.settings;
                 let feedback = match pending {
                     Some(p)
@@ -340,40 +402,87 @@ impl Conversation {
                     }
                     _ => None,
                 };
-                TurnOutcome::Rejected { reason, feedback }
+                TurnOutcome::Rejected {
+                    reason,
+                    feedback,
+                    unverified,
+                }
             }
         }
     }
 
-    /// Parses, compiles and verifies a reply: the tree, its MDSL and the warnings, or why it is unusable.
-    fn judge(&self, reply_text: &str) -> Result<(Tree, String, Vec<Finding>), String> {
-        let reply = parse_reply(reply_text).map_err(|e| {
-            if e.line > 0 {
-                format!(
-                    "the reply could not be read (line {}, column {} of the reply): {e}",
-                    e.line, e.col
-                )
-            } else {
-                format!("the reply could not be read: {e}")
-            }
-        })?;
+    /// Makes a tree the verifier objected to (see [`Unverified`]) the newest version, marked unverified,
+    /// and the current one: the app loads it into the editor and the person fixes it by hand. Returns its
+    /// index; loading the same reply twice adds it once.
+    pub fn keep_unverified(&mut self, u: &Unverified) -> usize {
+        self.keep_unverified_text(&u.instruction, &u.mdsl, &u.reply)
+    }
+
+    /// [`Conversation::keep_unverified`] from the texts alone (the app keeps them in its chat lines):
+    /// the user's text of the turn, the compiled tree's MDSL and the model's reply.
+    pub fn keep_unverified_text(&mut self, instruction: &str, mdsl: &str, reply: &str) -> usize {
+        if let Some(i) = self
+            .data
+            .versions
+            .iter()
+            .position(|v| v.unverified && v.mdsl == mdsl && v.reply == reply)
+        {
+            self.data.current = Some(i);
+            return i;
+        }
+        self.data.versions.push(Version {
+            instruction: instruction.to_string(),
+            mdsl: mdsl.to_string(),
+            reply: reply.to_string(),
+            unverified: true,
+        });
+        let i = self.data.versions.len() - 1;
+        self.data.current = Some(i);
+        i
+    }
+
+    /// Parses, compiles and verifies a reply: the tree, its MDSL and the warnings, or why it is unusable
+    /// (with the tree, its MDSL and every finding when only the verifier objected).
+    #[allow(clippy::type_complexity)]
+    fn judge(
+        &self,
+        reply_text: &str,
+    ) -> Result<(Tree, String, Vec<Finding>), (String, Option<(Tree, String, Vec<Finding>)>)> {
+        let reply = parse_reply(reply_text)
+            .map_err(|e| {
+                if e.line > 0 {
+                    format!(
+                        "the reply could not be read (line {}, column {} of the reply): {e}",
+                        e.line, e.col
+                    )
+                } else {
+                    format!("the reply could not be read: {e}")
+                }
+            })
+            .map_err(|r| (r, None))?;
         let tree = compile(&reply, self.data.settings.retries)
-            .map_err(|e| format!("the reply does not compile: {e}"))?;
-        let mdsl = mdsl::print(&tree);
+            .map_err(|e| (format!("the reply does not compile: {e}"), None))?;
+        let text = mdsl::print(&tree);
         let findings = verify(&tree, &self.actions, &self.environment);
-        let (errors, warnings): (Vec<Finding>, Vec<Finding>) = findings
-            .into_iter()
-            .partition(|f| f.severity == Severity::Error);
+        let errors: Vec<&Finding> = findings
+            .iter()
+            .filter(|f| f.severity == Severity::Error)
+            .collect();
         if !errors.is_empty() {
-            let lines: Vec<String> = errors.iter().map(finding_line).collect();
-            return Err(format!(
+            let lines: Vec<String> = errors.iter().map(|f| finding_line(f)).collect();
+            let reason = format!(
                 "the tree has {} error{}:\n{}",
                 errors.len(),
                 if errors.len() == 1 { "" } else { "s" },
                 lines.join("\n")
-            ));
+            );
+            return Err((reason, Some((tree, text, findings))));
         }
-        Ok((tree, mdsl, warnings))
+        let warnings = findings
+            .into_iter()
+            .filter(|f| f.severity != Severity::Error)
+            .collect();
+        Ok((tree, text, warnings))
     }
 }
 

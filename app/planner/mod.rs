@@ -19,11 +19,14 @@ mod reply;
 mod visual;
 
 pub use compile::{compile, CompileError, DEFAULT_RETRIES, GOAL_CHECK};
-pub use conversation::{Conversation, ConversationData, Pending, Settings, TurnOutcome, Version};
+pub use conversation::{
+    Conversation, ConversationData, Pending, Settings, TurnOutcome, Unverified, Version,
+};
 pub use prompts::{
-    build_plan_messages, environment_text, node_definitions_text, self_prompt_request,
-    EnvironmentView, PromptError, PromptFile, PromptPart, PromptSet, Turn, ACKNOWLEDGEMENT,
-    TEMPERATURE,
+    build_plan_messages, build_plan_messages_with, environment_text, node_definitions_file_text,
+    node_definitions_text, self_prompt_request, EnvironmentView, PromptError, PromptFile,
+    PromptPart, PromptSet, Turn, ACKNOWLEDGEMENT, DEFAULT_TEMPERATURE, DEFAULT_TOP_P,
+    VISUAL_TEMPERATURE,
 };
 #[cfg(not(target_arch = "wasm32"))]
 pub use prompts::{load_prompts, prompt_dir};

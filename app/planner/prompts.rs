@@ -3,11 +3,21 @@
 //! # File format
 //! A prompt file holds one or more turns, each introduced by a line `[system]`, `[user]` or `[assistant]`
 //! standing alone (case and surrounding spaces do not matter). Text before the first marker is a user
-//! turn, so a file without markers is one user turn; an empty file contributes no turns. Each turn's text
-//! is trimmed. Placeholders are written `{{name}}` (spaces inside the braces allowed); which ones a file
-//! may use is fixed per part (see [`PromptPart::placeholders`]), and any other `{{word}}` is an error that
-//! names the file and line. Values are inserted in one pass, so a value that itself contains `{{...}}`
-//! (an instruction, say) is sent as written.
+//! turn (a system turn in `system.txt`), so a file without markers is one such turn; an empty file
+//! contributes no turns. Each turn's text is trimmed. Placeholders are written `{{name}}` (spaces inside
+//! the braces allowed); which ones a file may use is fixed per part (see [`PromptPart::placeholders`]),
+//! and any other `{{word}}` is an error that names the file and line. Values are inserted in one pass, so
+//! a value that itself contains `{{...}}` (an instruction, say) is sent as written.
+//!
+//! # The paper's prompt folder
+//! The folder the paper published works unchanged: its file names (`role_prompt.txt`,
+//! `environment_prompt.txt`, `output_prompt.txt`, `action_prompt.txt`, `example_prompt.txt`; `system.txt`
+//! and `query.txt` are shared) are read as the same parts, and its placeholders are filled as the paper's
+//! code fills them: `[ENVIRONMENT]` with the environment's JSON on one line as Python's `json.dumps`
+//! writes it (the five sections, not wrapped), `[INSTRUCTION]` with the instruction as typed, `NODE_DEFINITION_PLACEHOLDER` with the raw text of the
+//! scene's node-definition file (`actions.json5`). A folder must hold the parts of the plan request
+//! (system to query); the parts used on their own (self-prompt, feedback, edited tree) fall back to the
+//! built-in ones when it lacks them ([`PromptSet::origins`] says which came from where).
 //!
 //! # Parts
 //! The pre-prompt parts (role, environment, output, action, example) are sent in that order after the
@@ -25,9 +35,24 @@ use std::fmt;
 /// The assistant's canned answer after each pre-prompt part that ends with a user turn.
 pub const ACKNOWLEDGEMENT: &str = "Understood. Waiting for the next input.";
 
-/// The sampling temperature of every request the planner builds (plans and visual checks): answers
-/// should not vary from one call to the next.
-pub const TEMPERATURE: f32 = 0.0;
+/// The sampling temperature of plan requests unless the settings say otherwise: the paper's code asks
+/// GPT-4 at 0.2, so replies vary a little around the most likely plan.
+pub const DEFAULT_TEMPERATURE: f32 = 0.2;
+
+/// The nucleus-sampling `top_p` of plan requests unless the settings say otherwise (the paper's code
+/// uses 0.5).
+pub const DEFAULT_TOP_P: f32 = 0.5;
+
+/// The sampling temperature of visual checks (the self-prompt): a yes/no judgement of one image should
+/// not vary from one call to the next.
+pub const VISUAL_TEMPERATURE: f32 = 0.0;
+
+/// The paper's placeholders (its code replaces these words) and the value each one takes.
+const PAPER_TOKENS: [(&str, &str); 3] = [
+    ("[ENVIRONMENT]", "environment_json"),
+    ("[INSTRUCTION]", "instruction"),
+    ("NODE_DEFINITION_PLACEHOLDER", "node_definitions_file"),
+];
 
 /// One prompt file of a [`PromptSet`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -56,8 +81,16 @@ pub enum PromptPart {
     EditedTree,
 }
 
-/// The placeholders of the plan conversation's parts.
-const PLAN_PLACEHOLDERS: &[&str] = &["node_definitions", "environment", "instruction", "retries"];
+/// The placeholders of the plan conversation's parts (`environment_json` is only reachable as the
+/// paper's `[ENVIRONMENT]`).
+const PLAN_PLACEHOLDERS: &[&str] = &[
+    "node_definitions",
+    "node_definitions_file",
+    "environment",
+    "environment_json",
+    "instruction",
+    "retries",
+];
 
 impl PromptPart {
     /// Every part, in the order a plan conversation sends the ones it uses.
@@ -99,16 +132,41 @@ impl PromptPart {
         }
     }
 
-    /// The part a file name (`role.txt`, or `role` without the extension) stands for.
+    /// The file name of this part in the paper's published prompt folder (`role_prompt.txt`, ...), for
+    /// the parts the paper has.
+    pub fn paper_file_name(self) -> Option<&'static str> {
+        match self {
+            PromptPart::System => Some("system.txt"),
+            PromptPart::Role => Some("role_prompt.txt"),
+            PromptPart::Environment => Some("environment_prompt.txt"),
+            PromptPart::Output => Some("output_prompt.txt"),
+            PromptPart::Action => Some("action_prompt.txt"),
+            PromptPart::Example => Some("example_prompt.txt"),
+            PromptPart::Query => Some("query.txt"),
+            PromptPart::SelfPrompt | PromptPart::Feedback | PromptPart::EditedTree => None,
+        }
+    }
+
+    /// The part a file name stands for: this project's name (`role.txt`) or the paper's
+    /// (`role_prompt.txt`), with or without the `.txt` extension.
     pub fn from_file_name(name: &str) -> Option<PromptPart> {
         let stem = name.strip_suffix(".txt").unwrap_or(name);
+        let same = |n: &str| n.strip_suffix(".txt") == Some(stem);
         PromptPart::ALL
             .into_iter()
-            .find(|p| p.file_name().strip_suffix(".txt") == Some(stem))
+            .find(|p| same(p.file_name()) || p.paper_file_name().is_some_and(same))
+    }
+
+    /// Whether the part belongs to the first plan request (system to query). A prompt folder must
+    /// hold these; the others fall back to the built-in text when it lacks them.
+    pub fn is_plan_part(self) -> bool {
+        self.paper_file_name().is_some()
     }
 
     /// The placeholders this part may use.
     pub fn placeholders(self) -> &'static [&'static str] {
+        // (The paper's words `[ENVIRONMENT]`, `[INSTRUCTION]` and `NODE_DEFINITION_PLACEHOLDER` are
+        // placeholders in the plan parts too.)
         match self {
             PromptPart::SelfPrompt => &["question"],
             PromptPart::Feedback => &["reason", "retries"],
@@ -255,40 +313,94 @@ impl PromptSet {
         PromptSet { files }
     }
 
-    /// A full set from file name -> text (`role.txt` or `role`); every part must be there. Works without a
-    /// filesystem (the web build).
+    /// A set from file name -> text, in either layout (`role.txt`, `role` or the paper's
+    /// `role_prompt.txt`). The plan parts (system to query) must be there; the self-prompt, feedback
+    /// and edited-tree parts fall back to the built-in ones. Works without a filesystem (the web build).
     pub fn from_files(files: &BTreeMap<String, String>) -> Result<PromptSet, PromptError> {
-        let mut parts = BTreeMap::new();
+        let mut parts: BTreeMap<PromptPart, PromptFile> = BTreeMap::new();
         for (name, text) in files {
             let part = part_named(name, name)?;
+            if let Some(first) = parts.get(&part) {
+                return Err(PromptError::new(
+                    name,
+                    0,
+                    format!(
+                        "{} and {name} are the same part ({}): keep one",
+                        first.origin,
+                        part.file_name()
+                    ),
+                ));
+            }
             parts.insert(part, parse_file(part, name, text)?);
         }
+        let builtin = PromptSet::builtin();
         for p in PromptPart::ALL {
-            if !parts.contains_key(&p) {
+            if parts.contains_key(&p) {
+                continue;
+            }
+            if p.is_plan_part() {
                 return Err(PromptError::new(
                     p.file_name(),
                     0,
-                    "missing: a prompt set needs every part (system, role, environment, output, action, example, query, self_prompt, feedback, edited_tree)",
+                    format!("missing: a prompt set needs every part of the plan request (system, role, environment, output, action, example, query; the paper's names such as {} work too)", p.paper_file_name().unwrap_or(p.file_name())),
                 ));
+            }
+            let mut f = builtin.file(p).clone();
+            f.origin = format!(
+                "prompts/{} (built in; the files given have no {})",
+                p.file_name(),
+                p.file_name()
+            );
+            parts.insert(p, f);
+        }
+        Ok(PromptSet { files: parts })
+    }
+
+    /// Reads a set from a folder in this project's layout (`role.txt`, ...) or the paper's
+    /// (`role_prompt.txt`, ...). The plan parts (system to query) must be there; the self-prompt,
+    /// feedback and edited-tree parts fall back to the built-in ones. Other `.txt` files are an error (a
+    /// misspelt part would otherwise be ignored), and so are both names of one part; other files are
+    /// ignored.
+    #[cfg(not(target_arch = "wasm32"))]
+    pub fn load_dir(dir: impl AsRef<std::path::Path>) -> Result<PromptSet, PromptError> {
+        let dir = dir.as_ref();
+        check_dir_names(dir)?;
+        let builtin = PromptSet::builtin();
+        let mut parts = BTreeMap::new();
+        for p in PromptPart::ALL {
+            match part_path(dir, p)? {
+                Some(path) => {
+                    let origin = path.display().to_string();
+                    let text = read_text(&path)?;
+                    parts.insert(p, parse_file(p, &origin, &text)?);
+                }
+                None if p.is_plan_part() => {
+                    // Reading the missing file gives the error that names it.
+                    let path = dir.join(p.file_name());
+                    read_text(&path)?;
+                }
+                None => {
+                    let mut f = builtin.file(p).clone();
+                    f.origin = format!(
+                        "prompts/{} (built in; {} has no {})",
+                        p.file_name(),
+                        dir.display(),
+                        p.file_name()
+                    );
+                    parts.insert(p, f);
+                }
             }
         }
         Ok(PromptSet { files: parts })
     }
 
-    /// Reads a full set from a folder holding every part's `.txt` file. Other `.txt` files are an error
-    /// (a misspelt part would otherwise be ignored); other files are ignored.
-    #[cfg(not(target_arch = "wasm32"))]
-    pub fn load_dir(dir: impl AsRef<std::path::Path>) -> Result<PromptSet, PromptError> {
-        let dir = dir.as_ref();
-        check_dir_names(dir)?;
-        let mut parts = BTreeMap::new();
-        for p in PromptPart::ALL {
-            let path = dir.join(p.file_name());
-            let origin = path.display().to_string();
-            let text = read_text(&path)?;
-            parts.insert(p, parse_file(p, &origin, &text)?);
-        }
-        Ok(PromptSet { files: parts })
+    /// Where each part came from (a path, a file name, or `prompts/<name> (built in)`), in the order of
+    /// [`PromptPart::ALL`].
+    pub fn origins(&self) -> Vec<(PromptPart, String)> {
+        PromptPart::ALL
+            .into_iter()
+            .map(|p| (p, self.file(p).origin.clone()))
+            .collect()
     }
 
     /// This set with some parts replaced: file name (`action.txt` or `action`) -> text. An unknown name is
@@ -320,8 +432,7 @@ impl PromptSet {
         check_dir_names(dir)?;
         let mut out = self.clone();
         for p in PromptPart::ALL {
-            let path = dir.join(p.file_name());
-            if path.is_file() {
+            if let Some(path) = part_path(dir, p)? {
                 let origin = path.display().to_string();
                 let text = read_text(&path)?;
                 out.files.insert(p, parse_file(p, &origin, &text)?);
@@ -368,6 +479,32 @@ fn part_named(name: &str, origin: &str) -> Result<PromptPart, PromptError> {
             ),
         )
     })
+}
+
+/// The file of `part` in `dir` under either name; both names at once is an error.
+#[cfg(not(target_arch = "wasm32"))]
+fn part_path(
+    dir: &std::path::Path,
+    part: PromptPart,
+) -> Result<Option<std::path::PathBuf>, PromptError> {
+    let ours = dir.join(part.file_name());
+    let paper = part
+        .paper_file_name()
+        .filter(|n| *n != part.file_name())
+        .map(|n| dir.join(n));
+    match (ours.is_file(), paper.filter(|p| p.is_file())) {
+        (true, Some(p)) => Err(PromptError::new(
+            p.display().to_string(),
+            0,
+            format!(
+                "{} is there too and is the same part: keep one",
+                ours.display()
+            ),
+        )),
+        (true, None) => Ok(Some(ours)),
+        (false, Some(p)) => Ok(Some(p)),
+        (false, None) => Ok(None),
+    }
 }
 
 #[cfg(not(target_arch = "wasm32"))]
@@ -431,6 +568,13 @@ fn placeholders_in(line: &str) -> Vec<(String, u32)> {
 fn parse_file(part: PromptPart, origin: &str, text: &str) -> Result<PromptFile, PromptError> {
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let allowed = part.placeholders();
+    // Text before the first marker: the system turn in system.txt (the paper's system.txt has no
+    // marker), a user turn elsewhere.
+    let first_role = if part == PromptPart::System {
+        Role::System
+    } else {
+        Role::User
+    };
     let mut used: Vec<String> = Vec::new();
     let mut turns: Vec<(Role, u32, Vec<&str>)> = Vec::new();
     let mut current: Option<(Role, u32, Vec<&str>)> = None;
@@ -458,10 +602,17 @@ fn parse_file(part: PromptPart, origin: &str, text: &str) -> Result<PromptFile, 
             }
             used.push(name);
         }
+        if allowed.contains(&"instruction") {
+            for (token, name) in PAPER_TOKENS {
+                if line.contains(token) {
+                    used.push(name.to_string());
+                }
+            }
+        }
         match &mut current {
             Some((_, _, lines)) => lines.push(line),
             None if line.trim().is_empty() => {}
-            None => current = Some((Role::User, n, vec![line])),
+            None => current = Some((first_role, n, vec![line])),
         }
     }
     if let Some(t) = current.take() {
@@ -485,8 +636,13 @@ fn parse_file(part: PromptPart, origin: &str, text: &str) -> Result<PromptFile, 
                 origin,
                 0,
                 format!(
-                    "{} must contain {{{{{r}}}}}, or the value would never reach the model",
-                    part.file_name()
+                    "{} must contain {{{{{r}}}}}{}, or the value would never reach the model",
+                    part.file_name(),
+                    PAPER_TOKENS
+                        .iter()
+                        .find(|(_, n)| n == r)
+                        .map(|(t, _)| format!(" (or the paper's {t})"))
+                        .unwrap_or_default()
                 ),
             ));
         }
@@ -508,17 +664,36 @@ fn parse_file(part: PromptPart, origin: &str, text: &str) -> Result<PromptFile, 
     })
 }
 
-/// Replaces every `{{name}}` whose name is in `values`, in one pass (inserted values are not scanned
-/// again). Other text, including unknown placeholders, is kept.
+/// Replaces every `{{name}}` whose name is in `values`, and the paper's placeholders
+/// (`[ENVIRONMENT]`, `[INSTRUCTION]`, `NODE_DEFINITION_PLACEHOLDER`) whose value is there, in one pass
+/// (inserted values are not scanned again). Other text, including unknown placeholders, is kept.
 pub fn fill(text: &str, values: &[(&str, &str)]) -> String {
+    let value = |name: &str| values.iter().find(|(k, _)| *k == name).map(|(_, v)| *v);
     let mut out = String::with_capacity(text.len());
     let mut rest = text;
-    while let Some(i) = rest.find("{{") {
+    loop {
+        // The nearest of `{{` and the paper's words that have a value.
+        let mut next: Option<(usize, &str, Option<&str>)> =
+            rest.find("{{").map(|i| (i, "{{", None));
+        for (token, name) in PAPER_TOKENS {
+            if let (Some(i), Some(v)) = (rest.find(token), value(name)) {
+                if next.is_none_or(|(j, _, _)| i < j) {
+                    next = Some((i, token, Some(v)));
+                }
+            }
+        }
+        let Some((i, token, paper_value)) = next else {
+            break;
+        };
         out.push_str(&rest[..i]);
-        let after = &rest[i + 2..];
+        let after = &rest[i + token.len()..];
+        if let Some(v) = paper_value {
+            out.push_str(v);
+            rest = after;
+            continue;
+        }
         if let Some(j) = after.find("}}") {
-            let name = after[..j].trim();
-            if let Some((_, v)) = values.iter().find(|(k, _)| *k == name) {
+            if let Some(v) = value(after[..j].trim()) {
                 out.push_str(v);
                 rest = &after[j + 2..];
                 continue;
@@ -639,12 +814,99 @@ pub fn node_definitions_text(actions: &ActionSet) -> String {
     out.trim_end().to_string()
 }
 
+/// JSON on one line as Python's `json.dumps` writes it (`{"a": [1, 2]}`): what the paper's code puts in
+/// place of `[ENVIRONMENT]`.
+fn python_json(v: &Value) -> String {
+    match v {
+        Value::Object(m) => {
+            let items: Vec<String> = m
+                .iter()
+                .map(|(k, v)| {
+                    format!(
+                        "{}: {}",
+                        serde_json::to_string(k).unwrap_or_default(),
+                        python_json(v)
+                    )
+                })
+                .collect();
+            format!("{{{}}}", items.join(", "))
+        }
+        Value::Array(a) => {
+            let items: Vec<String> = a.iter().map(python_json).collect();
+            format!("[{}]", items.join(", "))
+        }
+        v => serde_json::to_string(v).unwrap_or_default(),
+    }
+}
+
+/// The node-definition file as the paper writes it (JSON5: `"Actions"` and `"Conditions"`, each node's
+/// description as the comment after `"Node"`, its arguments as `"@name": ""`), rendered from the
+/// definitions: what `NODE_DEFINITION_PLACEHOLDER` stands for when the file's own text is not at hand
+/// (a scene built in memory or edited in the app).
+pub fn node_definitions_file_text(actions: &ActionSet) -> String {
+    let mut out = String::from("{\n");
+    let groups = [
+        ("Actions", DefKind::Action),
+        ("Conditions", DefKind::Condition),
+    ];
+    for (gi, (title, kind)) in groups.iter().enumerate() {
+        out.push_str(&format!("    \"{title}\": [\n"));
+        let defs: Vec<&Definition> = actions
+            .definitions()
+            .iter()
+            .filter(|d| d.kind == *kind)
+            .collect();
+        for (i, d) in defs.iter().enumerate() {
+            let name = serde_json::to_string(&d.name).unwrap_or_default();
+            out.push_str(&format!("        {{\n            \"Node\": {name},"));
+            let desc: Vec<&str> = d.description.split_whitespace().collect();
+            if !desc.is_empty() {
+                out.push_str(" //");
+                out.push_str(&desc.join(" "));
+            }
+            out.push('\n');
+            for a in &d.args {
+                let key = serde_json::to_string(&format!("@{}", a.name)).unwrap_or_default();
+                out.push_str(&format!("            {key}: \"\",\n"));
+            }
+            out.push_str("        }");
+            if i + 1 < defs.len() {
+                out.push(',');
+            }
+            out.push('\n');
+        }
+        out.push_str("    ]");
+        if gi + 1 < groups.len() {
+            out.push(',');
+        }
+        out.push('\n');
+    }
+    out.push('}');
+    out
+}
+
 /// The messages of a first plan request: the system part, the pre-prompt parts (each followed by the
-/// acknowledgement when it ends with a user turn), and the filled query as the last user turn.
+/// acknowledgement when it ends with a user turn), and the filled query as the last user turn. The
+/// paper's `NODE_DEFINITION_PLACEHOLDER` gets [`node_definitions_file_text`]; use
+/// [`build_plan_messages_with`] to give it the scene file's own text.
 pub fn build_plan_messages(
     prompts: &PromptSet,
     environment: &dyn EnvironmentView,
     actions: &ActionSet,
+    instruction: &str,
+    retries: u32,
+) -> Result<Vec<Message>, PromptError> {
+    build_plan_messages_with(prompts, environment, actions, None, instruction, retries)
+}
+
+/// [`build_plan_messages`] with the raw text of the scene's node-definition file (`actions.json5`), which
+/// the paper's `NODE_DEFINITION_PLACEHOLDER` (and `{{node_definitions_file}}`) stands for, as the paper's
+/// code inserts it; `None` renders it from the definitions.
+pub fn build_plan_messages_with(
+    prompts: &PromptSet,
+    environment: &dyn EnvironmentView,
+    actions: &ActionSet,
+    actions_file: Option<&str>,
     instruction: &str,
     retries: u32,
 ) -> Result<Vec<Message>, PromptError> {
@@ -653,11 +915,18 @@ pub fn build_plan_messages(
         return Err(PromptError::new("", 0, "the instruction is empty"));
     }
     let env = environment_text(environment);
+    let env_json = python_json(&environment.planner_value());
     let defs = node_definitions_text(actions);
+    let defs_file = match actions_file {
+        Some(t) => t.trim().to_string(),
+        None => node_definitions_file_text(actions),
+    };
     let retries = retries.to_string();
     let values = [
         ("node_definitions", defs.as_str()),
+        ("node_definitions_file", defs_file.as_str()),
         ("environment", env.as_str()),
+        ("environment_json", env_json.as_str()),
         ("instruction", instruction),
         ("retries", retries.as_str()),
     ];
@@ -683,7 +952,7 @@ pub fn build_plan_messages(
 }
 
 /// The request for one visual check (the paper's self-prompting): the self-prompt with `question`
-/// filled in and the camera image (PNG) attached to its last user turn, at temperature 0.
+/// filled in and the camera image (PNG) attached to its last user turn, at [`VISUAL_TEMPERATURE`].
 pub fn self_prompt_request(prompts: &PromptSet, question: &str, png: &[u8]) -> ChatRequest {
     let mut messages = prompts.fill(PromptPart::SelfPrompt, &[("question", question.trim())]);
     match messages.last_mut() {
@@ -695,7 +964,8 @@ pub fn self_prompt_request(prompts: &PromptSet, question: &str, png: &[u8]) -> C
     }
     ChatRequest {
         messages,
-        temperature: Some(TEMPERATURE),
+        temperature: Some(VISUAL_TEMPERATURE),
+        top_p: None,
         max_tokens: None,
     }
 }

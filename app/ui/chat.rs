@@ -28,6 +28,21 @@ pub enum Entry {
     },
     /// A reply gave no usable tree; the tree stayed.
     Rejected(String),
+    /// A reply compiled into a tree the verifier found errors in: shown with its findings and a
+    /// "Load anyway" button that makes it a version marked unverified (the paper keeps a human in the
+    /// loop instead of throwing the tree away).
+    Unverified {
+        /// The user's text of the turn.
+        instruction: String,
+        /// The model's reply.
+        reply: String,
+        /// The compiled tree, canonical MDSL.
+        mdsl: String,
+        /// The verifier's findings, one per line.
+        findings: String,
+        /// Index into the conversation's versions once loaded.
+        version: Option<usize>,
+    },
     /// A call failed.
     Error(String),
     /// A note from the app.
@@ -65,7 +80,7 @@ pub struct ModelSettings {
     pub base_url: String,
     /// Model name.
     pub model: String,
-    /// The planner's settings (retries, automatic feedback and its rounds).
+    /// The planner's settings (retries, automatic feedback and its rounds, temperature and top_p).
     pub planner: Settings,
     /// Stream replies token by token.
     pub stream: bool,
@@ -280,19 +295,40 @@ fn wake(ctx: &egui::Context) -> crate::model::Wake {
     Arc::new(move || ctx.request_repaint())
 }
 
+/// The raw text of the scene's node-definition file for the paper's `NODE_DEFINITION_PLACEHOLDER`: the
+/// scene folder's `actions.json5` while it still reads as the definitions in use (not edited since);
+/// otherwise none, and the planner renders the text from the definitions.
+fn actions_file_for(app: &BtApp) -> Option<String> {
+    #[cfg(not(target_arch = "wasm32"))]
+    {
+        let dir = app.doc.scene_dir.as_deref()?;
+        let files = crate::scene::find_scene_files(dir).ok()?;
+        let text = std::fs::read_to_string(files.actions).ok()?;
+        let same =
+            crate::actions::ActionSet::from_json5(&text).is_ok_and(|a| a == app.doc.scene.actions);
+        same.then_some(text)
+    }
+    #[cfg(target_arch = "wasm32")]
+    {
+        let _ = app;
+        None
+    }
+}
+
 impl BtApp {
     fn conversation(&mut self) -> Result<&mut Conversation, String> {
         if self.chat.conversation.is_none() {
             let prompts = prompts_for(self)?;
             let env = self.doc.scene.environment.clone();
             let actions = self.doc.scene.actions.clone();
+            let actions_file = actions_file_for(self);
             let c = match self.chat.restored.take() {
                 Some(data) => Conversation::resume(prompts, env, actions, data),
                 None => {
                     Conversation::new(prompts, env, actions, self.chat.settings.planner.clone())
                 }
             };
-            self.chat.conversation = Some(c);
+            self.chat.conversation = Some(c.with_actions_file(actions_file));
         }
         let settings = self.chat.settings.planner.clone();
         let c = self.chat.conversation.as_mut().ok_or("no conversation")?;
@@ -543,8 +579,26 @@ impl BtApp {
                     version_index + 1
                 );
             }
-            TurnOutcome::Rejected { reason, feedback } => {
-                self.chat.entries.push(Entry::Rejected(reason));
+            TurnOutcome::Rejected {
+                reason,
+                feedback,
+                unverified,
+            } => {
+                match unverified {
+                    Some(u) => self.chat.entries.push(Entry::Unverified {
+                        instruction: u.instruction.clone(),
+                        reply: u.reply.clone(),
+                        mdsl: u.mdsl.clone(),
+                        findings: u
+                            .findings
+                            .iter()
+                            .map(|f| f.to_string())
+                            .collect::<Vec<_>>()
+                            .join("\n"),
+                        version: None,
+                    }),
+                    None => self.chat.entries.push(Entry::Rejected(reason)),
+                }
                 if let Some(req) = feedback {
                     match self.chat.provider() {
                         Ok(p) => {
@@ -746,29 +800,71 @@ impl BtApp {
         }
     }
 
+    /// Which tree versions are marked unverified (loaded anyway despite verifier errors), in order.
+    pub fn chat_versions_unverified(&self) -> Vec<bool> {
+        let versions = match &self.chat.conversation {
+            Some(c) => c.versions(),
+            None => match &self.chat.restored {
+                Some(d) => &d.versions[..],
+                None => &[],
+            },
+        };
+        versions.iter().map(|v| v.unverified).collect()
+    }
+
     fn versions_bar(&mut self, ui: &mut egui::Ui) {
-        let n = self
-            .chat
-            .conversation
-            .as_ref()
-            .map(|c| c.versions().len())
-            .or_else(|| self.chat.restored.as_ref().map(|d| d.versions.len()))
-            .unwrap_or(0);
-        if n == 0 {
+        let marks = self.chat_versions_unverified();
+        if marks.is_empty() {
             return;
         }
         ui.horizontal_wrapped(|ui| {
             ui.label("Versions:");
-            for i in 0..n {
-                if ui
-                    .small_button(format!("v{}", i + 1))
-                    .on_hover_text("Restore this version of the tree (undoable)")
-                    .clicked()
-                {
+            for (i, unverified) in marks.into_iter().enumerate() {
+                let (label, tip) = if unverified {
+                    (
+                        format!("v{} (unverified)", i + 1),
+                        "Restore this version (undoable): the model's tree loaded anyway, with verifier errors to fix by hand",
+                    )
+                } else {
+                    (
+                        format!("v{}", i + 1),
+                        "Restore this version of the tree (undoable)",
+                    )
+                };
+                if ui.small_button(label).on_hover_text(tip).clicked() {
                     self.restore_version(i);
                 }
             }
         });
+    }
+
+    /// Loads the tree of chat line `entry` (a reply the verifier objected to) into the editor as a new
+    /// version marked unverified, for the person to fix by hand. Nothing happens for other lines.
+    pub fn load_unverified(&mut self, entry: usize) {
+        let Some(Entry::Unverified {
+            instruction,
+            reply,
+            mdsl,
+            ..
+        }) = self.chat.entries.get(entry).cloned()
+        else {
+            return;
+        };
+        let index = match self.conversation() {
+            Ok(c) => c.keep_unverified_text(&instruction, &mdsl, &reply),
+            Err(e) => {
+                self.chat.entries.push(Entry::Error(e));
+                return;
+            }
+        };
+        if let Some(Entry::Unverified { version, .. }) = self.chat.entries.get_mut(entry) {
+            *version = Some(index);
+        }
+        self.load_version_text(mdsl);
+        self.status = format!(
+            "Loaded the model's tree as version {} (UNVERIFIED): fix the verifier's errors by hand.",
+            index + 1
+        );
     }
 
     /// Restores tree version `i` from the conversation.
@@ -819,6 +915,48 @@ impl BtApp {
                     red,
                     format!("✘ No usable tree; the current tree stays.\n{r}"),
                 );
+            }
+            Entry::Unverified {
+                findings, version, ..
+            } => {
+                let amber = egui::Color32::from_rgb(0xe0, 0xa0, 0x20);
+                match version {
+                    None => {
+                        ui.colored_label(
+                            red,
+                            "✘ The model's tree has verifier errors; the current tree stays.",
+                        );
+                    }
+                    Some(v) => {
+                        ui.colored_label(
+                            amber,
+                            format!(
+                                "⚠ Tree version {} loaded UNVERIFIED: fix the errors by hand.",
+                                v + 1
+                            ),
+                        );
+                    }
+                }
+                ui.label(egui::RichText::new(findings).monospace().small().color(red));
+                ui.horizontal(|ui| match version {
+                    None => {
+                        if ui
+                            .button("Load anyway")
+                            .on_hover_text(
+                                "Put this tree into the editor as a new version marked unverified, \
+                                 to fix by hand",
+                            )
+                            .clicked()
+                        {
+                            self.load_unverified(i);
+                        }
+                    }
+                    Some(v) => {
+                        if ui.small_button("Restore").clicked() {
+                            self.restore_version(v);
+                        }
+                    }
+                });
             }
             Entry::Error(e) => {
                 ui.colored_label(red, e);
@@ -913,6 +1051,24 @@ impl BtApp {
                 ui.horizontal(|ui| {
                     ui.label("Retries in the template");
                     ui.add(egui::DragValue::new(&mut p.retries).range(1..=100));
+                });
+                ui.horizontal(|ui| {
+                    ui.label("Temperature");
+                    ui.add(
+                        egui::DragValue::new(&mut p.temperature)
+                            .range(0.0..=2.0)
+                            .speed(0.05)
+                            .max_decimals(2),
+                    )
+                    .on_hover_text("Sampling temperature of plan requests (the paper's code: 0.2)");
+                    ui.label("top_p");
+                    ui.add(
+                        egui::DragValue::new(&mut p.top_p)
+                            .range(0.01..=1.0)
+                            .speed(0.05)
+                            .max_decimals(2),
+                    )
+                    .on_hover_text("Nucleus sampling of plan requests (the paper's code: 0.5)");
                 });
                 ui.checkbox(
                     &mut p.auto_feedback,
