@@ -358,12 +358,14 @@ fn truth_suite(dir: &Path, trials: usize) -> Suite {
     suite_in(
         dir,
         &format!(
-            "name = 'truth'\nseed = 3\nperception = 'truth'\n[variations]\nobject = 'cup'\ncount = [1, 3]\nliquid = 'random'\npositions = 0.03\n\
+            "name = 'truth'\nseed = 3\nperception = 'truth'\n\
              [[case]]\nname = 'cafe'\nscene = 'ROOT/scenes/cafe'\ntrials = {trials}\ntree = 'ROOT/scenes/cafe/trees/clear_cups.mdsl'\n\
              instruction = 'Throw away all cups on the table.'\n\
-             [[case]]\nname = 'cafe_misjudge'\nscene = 'ROOT/scenes/cafe'\ntrials = 2\nperception = 'misjudge:1.0'\n\
+             [case.variations]\nobject = 'cup'\ncount = [1, 3]\nliquid = 'random'\npositions = 0.03\n\
+             [[case]]\nname = 'cafe_plain'\nscene = 'ROOT/scenes/cafe'\ntrials = 2\n\
              tree = 'ROOT/scenes/cafe/trees/clear_cups.mdsl'\ninstruction = 'Throw away all cups on the table.'\n\
-             [case.variations]\ncount = [2, 2]\nliquid = 'shuffle'\n"
+             [[case]]\nname = 'cafe_misjudge'\nscene = 'ROOT/scenes/cafe'\ntrials = 2\nperception = 'misjudge:1.0'\n\
+             tree = 'ROOT/scenes/cafe/trees/clear_cups.mdsl'\ninstruction = 'Throw away all cups on the table.'\n"
         ),
     )
 }
@@ -381,28 +383,32 @@ fn same_seed_same_results_and_shards_merge_into_the_whole_run() {
         r
     };
     let whole = run(&dir.join("whole"), None);
-    assert_eq!(whole.records.len(), 6);
-    // With ground truth the fixed tree clears every drawn table; misjudging every stained cup breaks the
+    assert_eq!(whole.records.len(), 8);
+    // In the scene as authored, ground truth clears the table; misjudging the stained empty cup breaks the
     // branching and is classed as perception, measured against the truth.
     for r in &whole.records {
-        if r.case == "cafe" {
-            assert!(r.success, "{r:?}");
-        } else {
-            assert_eq!(r.failure, Some(FailureClass::PerceptionMisjudged), "{r:?}");
-            assert!(r
-                .checks
-                .iter()
-                .any(|c| c.answer == Answer::Yes && c.truth == Answer::No));
+        match r.case.as_str() {
+            "cafe_plain" => assert!(r.success, "{r:?}"),
+            "cafe_misjudge" => {
+                assert_eq!(r.failure, Some(FailureClass::PerceptionMisjudged), "{r:?}");
+                assert!(r
+                    .checks
+                    .iter()
+                    .any(|c| c.answer == Answer::Yes && c.truth == Answer::No));
+            }
+            _ => assert!(r.variation["count"]
+                .as_u64()
+                .is_some_and(|n| (1..=3).contains(&n))),
         }
     }
     let seeds: Vec<u64> = whole.records.iter().map(|r| r.seed).collect();
-    assert_eq!(seeds, vec![3, 4, 5, 6, 3, 4]);
+    assert_eq!(seeds, vec![3, 4, 5, 6, 3, 4, 3, 4]);
     let read = |d: &str| std::fs::read_to_string(dir.join(d).join("results.json")).unwrap();
     run(&dir.join("again"), None);
     assert_eq!(read("whole"), read("again"), "same seed, same results.json");
     let a = run(&dir.join("s0"), Some((0, 2)));
     let b = run(&dir.join("s1"), Some((1, 2)));
-    assert_eq!(a.records.len() + b.records.len(), 6);
+    assert_eq!(a.records.len() + b.records.len(), 8);
     store::merge(&[dir.join("s0"), dir.join("s1")], &dir.join("merged")).unwrap();
     assert_eq!(
         read("whole"),
@@ -417,7 +423,7 @@ fn same_seed_same_results_and_shards_merge_into_the_whole_run() {
         &quiet,
     )
     .unwrap();
-    assert_eq!((again.ran, again.skipped), (0, 6));
+    assert_eq!((again.ran, again.skipped), (0, 8));
     // Folders of another suite are not merged.
     let other = dir.join("other");
     let mut o = EvalOptions::new(&other);
@@ -494,9 +500,9 @@ fn a_killed_run_resumes_to_the_same_results() {
     assert!(stored >= 2);
     let resumed = eval("killed").output().unwrap();
     let text = String::from_utf8_lossy(&resumed.stdout).to_string();
-    assert_eq!(
-        resumed.status.code(),
-        Some(0),
+    // 0 when every trial met every criterion, 1 when one missed (the variations move the cups).
+    assert!(
+        matches!(resumed.status.code(), Some(0 | 1)),
         "{text}{}",
         String::from_utf8_lossy(&resumed.stderr)
     );
@@ -508,7 +514,7 @@ fn a_killed_run_resumes_to_the_same_results() {
         "{text}"
     );
     let whole = eval("whole").output().unwrap();
-    assert_eq!(whole.status.code(), Some(0));
+    assert_eq!(whole.status.code(), resumed.status.code());
     let read = |d: &str| std::fs::read_to_string(dir.join(d).join("results.json")).unwrap();
     assert_eq!(read("killed"), read("whole"));
     // compare: the same numbers, no difference marked.

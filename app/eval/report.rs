@@ -64,7 +64,7 @@ fn chart(s: &Summary) -> String {
         .map(|(n, r)| (n.as_str(), r))
         .chain(std::iter::once(("All criteria", &s.success)))
         .collect();
-    let (bw, gap, h, top, left) = (60.0, 30.0, 160.0, 10.0, 40.0);
+    let (bw, gap, h, top, left) = (60.0, 44.0, 160.0, 10.0, 40.0);
     let width = left + bars.len() as f64 * (bw + gap) + gap;
     let mut svg = format!(
         "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{width:.0}\" height=\"{:.0}\" role=\"img\">",
@@ -99,7 +99,11 @@ fn chart(s: &Summary) -> String {
             cx - 8.0,
             cx + 8.0
         );
-        let label: String = name.chars().take(18).collect();
+        let label: String = if name.chars().count() > 16 {
+            name.chars().take(15).chain(std::iter::once('…')).collect()
+        } else {
+            name.to_string()
+        };
         svg += &format!(
             "<text x=\"{cx:.1}\" y=\"{:.1}\" font-size=\"10\" text-anchor=\"middle\">{}</text><text x=\"{cx:.1}\" y=\"{:.1}\" font-size=\"10\" text-anchor=\"middle\">{}/{}</text>",
             top + h + 14.0,

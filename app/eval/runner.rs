@@ -249,16 +249,21 @@ fn prepare(case: &Case, opts: &EvalOptions) -> Result<Prepared, String> {
 /// (or `other`), read with the simulator's claim grammar ([`crate::sim::claims`]).
 pub fn claim_kind(claim: &Claim) -> &'static str {
     match claim {
-        Claim::Atom(a) => match &a.pred {
-            Pred::Liquid(_) => "liquid",
-            Pred::Empty => "emptiness",
-            Pred::Rel(..) => "on/in",
-            Pred::Clean => "clean",
-            Pred::Open => "open",
-            Pred::Held | Pred::Exists => "other",
-        },
+        Claim::Atom(a) => pred_kind(&a.pred),
         Claim::Not(c) => claim_kind(c),
         Claim::And(v) | Claim::Or(v) => v.first().map(claim_kind).unwrap_or("other"),
+    }
+}
+
+fn pred_kind(p: &Pred) -> &'static str {
+    match p {
+        Pred::Liquid(_) => "liquid",
+        Pred::Empty => "emptiness",
+        Pred::Rel(..) => "on/in",
+        Pred::Clean => "clean",
+        Pred::Open => "open",
+        Pred::Not(inner) => pred_kind(inner),
+        _ => "other",
     }
 }
 
