@@ -271,7 +271,7 @@ fn the_derived_world_spreads_objects_and_prefers_current_loc() {
     let env = env_of(json!({
         "semantic_map_locations": {
             "a": {"position": [0.0, 0.0, 0.0], "orientation": [0, 0, 0, 1]},
-            "current_loc": {"position": [3.0, 3.0, 0.0], "orientation": [0, 0, 0.7071068, 0.7071068]}
+            "current_loc": {"position": [3.0, 3.0, 0.0], "orientation": [0, 0, 0.6, 0.8]}
         },
         "objects_metadata": {"cup": {}, "mug": {}, "glass": {}, "bottle": {}, "plate": {}, "sponge": {}, "can": {}},
         "assets_metadata": ["table", "trash_can", "box", "shelf"],
@@ -609,5 +609,38 @@ fn check_prompt_and_run_take_a_folder_of_published_files() {
         out(&o).contains("environment_data_copy.json, environment_data_x.json"),
         "{}",
         out(&o)
+    );
+}
+
+#[test]
+fn the_app_opens_the_folder_and_writes_the_derived_world_out() {
+    use egui_kittest::kittest::Queryable;
+    let mut h = super::support::app::app_with(bt_builder::ui::StartOptions {
+        scene: Some(fixture()),
+        no_session: true,
+        ..Default::default()
+    });
+    h.run_steps(2);
+    assert!(h.state().document().scene.environment.derives_world());
+    assert!(
+        h.state().run_state().is_some(),
+        "the derived world was built: {}",
+        h.state().status()
+    );
+    h.get_by_label("Scene").click();
+    h.run_steps(2);
+    h.get_by_label_contains("Derived world (3 assets, 1 objects)")
+        .click();
+    h.run_steps(2);
+    h.get_by_label_contains("mug_1 (mug): on_something desk");
+    h.get_by_label("Write derived world as simulation block")
+        .click();
+    h.run_steps(2);
+    let env = &h.state().document().scene.environment;
+    assert!(!env.derives_world(), "the file now has a simulation block");
+    assert_eq!(env.instance_names(), ["mug_1"]);
+    assert_eq!(
+        env.sim().unwrap(),
+        &derive_simulation(&Scene::load_dir(fixture()).unwrap().environment)
     );
 }
