@@ -127,3 +127,49 @@ fn bad_urdf_is_an_error_not_a_panic() {
         assert!(RobotModel::from_urdf(text).is_err(), "{text}");
     }
 }
+
+#[test]
+fn the_left_arm_mirrors_the_right_one_and_reaches_mirrored_targets() {
+    // The environment's hand_laterality "left" needs a left arm that reaches what the right one reaches,
+    // mirrored in the base's XZ plane.
+    let m = cafe_bot();
+    let base = Isometry3::identity();
+    let root = m.link("base_link").unwrap();
+    let mut reached = Vec::new();
+    for (side, y) in [("right", -0.2), ("left", 0.2)] {
+        let tip = m.link(&format!("{side}_tool_link")).unwrap();
+        let chain = m.chain(root, tip).unwrap();
+        let target =
+            Isometry3::from_parts(Translation3::new(0.55, y, 0.82), UnitQuaternion::identity());
+        let sol = solve_ik(
+            &m,
+            &base,
+            &chain,
+            tip,
+            &target,
+            &m.rest_positions(),
+            &IkOptions::default(),
+        );
+        assert!(sol.converged, "{side}: {sol:?}");
+        let poses = m.link_poses(&base, &sol.q);
+        reached.push(poses[tip].translation.vector);
+        // The other arm did not move.
+        let other = if side == "left" { "right" } else { "left" };
+        for j in m
+            .chain(root, m.link(&format!("{other}_tool_link")).unwrap())
+            .unwrap()
+        {
+            if m.joints[j].name != "torso_lift_joint" {
+                assert_eq!(sol.q[j], m.rest_positions()[j], "{}", m.joints[j].name);
+            }
+        }
+    }
+    let mirrored = Vector3::new(reached[0].x, -reached[0].y, reached[0].z);
+    assert!((mirrored - reached[1]).norm() < 0.012, "{reached:?}");
+    // At rest the two tools are mirror images too.
+    let q = m.rest_positions();
+    let poses = m.link_poses(&base, &q);
+    let r = poses[m.link("right_tool_link").unwrap()].translation.vector;
+    let l = poses[m.link("left_tool_link").unwrap()].translation.vector;
+    assert!((Vector3::new(r.x, -r.y, r.z) - l).norm() < 1e-9, "{r} {l}");
+}

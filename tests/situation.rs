@@ -472,45 +472,49 @@ fn runs_with_situations_stay_deterministic() {
 }
 
 /// The scene editor's raw JSON, applied in the app, rebuilds the world the viewport runs: the run built
-/// from it grasps with the arm the edit names.
+/// from it grasps with the arm, stops where, and approaches in the direction the edit names.
 #[test]
-fn an_edit_applied_in_the_app_changes_the_arm_the_viewport_run_uses() {
+fn an_edit_applied_in_the_app_changes_the_motion_the_viewport_run_makes() {
     use crate::support::app::{app_with, no_session};
     use egui_kittest::kittest::Queryable;
     let mut h = app_with(no_session());
     h.run_steps(2);
     h.get_by_label("Scene").click();
     h.run_steps(2);
-    let arm_of = |setup: &Setup| {
-        let tree = mdsl::parse(PICK).unwrap();
-        let mut run = SimRun::with_truth(setup, &tree, 1).unwrap();
-        run.run_to_end(20_000);
-        let arm = run
-            .sim_events()
-            .iter()
-            .find(|e| e.what == "done" && e.step.starts_with("GRASP"))
-            .and_then(|e| e.motion.as_ref())
-            .map(|m| m["arm"].as_str().unwrap_or("").to_string());
-        if arm.is_none() {
-            for e in run.sim_events() {
-                eprintln!("{} | {} | {}", e.step, e.what, e.detail);
-            }
-        }
-        arm
+    // (arm, where the base stopped, the approach) of a PickUp in the world the app's run was built in.
+    let facts = |setup: &Setup| {
+        let r = run(setup, PICK);
+        assert_eq!(r.root, State::Succeeded, "{:#?}", r.sim_lines());
+        let grasp = r.motion("BRING to=grasp");
+        (
+            grasp["arm"].as_str().unwrap().to_string(),
+            vec3(&r.motion("NAVIGATION near=cup")["base"]),
+            vec3(&grasp["approach"]),
+        )
     };
-    let before = arm_of(h.state().run_state().unwrap().run.setup());
-    assert_eq!(before.as_deref(), Some("right"));
+    let (arm, base, approach) = facts(h.state().run_state().unwrap().run.setup());
+    assert_eq!(arm, "right");
     let mut v: Value =
         serde_json::from_str(&h.state().document().scene.environment.to_json_string()).unwrap();
     // The left hand, approaching from the left of the cup (the scene's approach, [0.1, 0.5, 0], comes
-    // from the right: a left arm cannot reach round to there, and the run says so).
-    v["objects_metadata"]["cup"]["right situation"]["hand_laterality"] = json!("left");
-    v["objects_metadata"]["cup"]["right situation"]["approach_direction"] = json!([0.1, -0.5, 0.0]);
+    // from the right: a left arm cannot reach round to there, and the run says so), from closer in.
+    let s = &mut v["objects_metadata"]["cup"]["right situation"];
+    s["hand_laterality"] = json!("left");
+    s["approach_direction"] = json!([0.1, -0.5, 0.0]);
+    s["nav_position"] = json!([0.42, 0.12, 0.0]);
     *h.state_mut().scene_json_mut() = serde_json::to_string_pretty(&v).unwrap();
     h.run_steps(1);
     h.get_by_label("Apply").click();
     h.run_steps(2);
     assert_eq!(h.state().scene_error(), None);
-    let after = arm_of(h.state().run_state().unwrap().run.setup());
-    assert_eq!(after.as_deref(), Some("left"));
+    let (arm2, base2, approach2) = facts(h.state().run_state().unwrap().run.setup());
+    assert_eq!(arm2, "left");
+    assert!(
+        (base2[0] - base[0]).abs() + (base2[1] - base[1]).abs() > 0.05,
+        "{base:?} -> {base2:?}"
+    );
+    assert!(
+        approach[1] > 0.8 && approach2[1] < -0.8,
+        "{approach:?} -> {approach2:?}"
+    );
 }

@@ -2,7 +2,7 @@
 //! and simulated time advances by a fixed amount between ticks. Same scene, tree and seed: same trace.
 
 use super::perception::{GroundTruth, Judgement, PendingQuestion, Perception, Question};
-use super::situation::MotionMap;
+use super::situation::{unused_values, MotionMap};
 use super::skills::SkillMap;
 use super::steps::{ActionRun, Context, Progress};
 use super::world::{World, WorldError};
@@ -59,7 +59,7 @@ pub struct SimEvent {
 /// A situation value the run could not use, reported once per run.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct SimNote {
-    /// The tick it was first met in.
+    /// The tick it was first met in (0: found in the environment before the run started).
     pub tick: u64,
     /// The sentence, naming where the value is.
     pub text: String,
@@ -458,7 +458,10 @@ impl SimRun {
                 mid_tick: false,
                 waiting_run: None,
                 visual: Vec::new(),
-                notes: Vec::new(),
+                notes: unused_values(&setup.env)
+                    .into_iter()
+                    .map(|text| SimNote { tick: 0, text })
+                    .collect(),
             },
             exec_events: Vec::new(),
             errors: Vec::new(),

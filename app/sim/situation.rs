@@ -471,6 +471,48 @@ const FIELDS: [&str; 10] = [
     "bring_orientation",
 ];
 
+/// Notes on a situation's values of the wrong type ("TODO", "todo", text where numbers belong) and on
+/// members this robot does not read: reported, never used. `at` names the situation.
+fn unused_members(at: &str, s: &Situation) -> Vec<String> {
+    let mut out = Vec::new();
+    for (k, v) in &s.extra {
+        if FIELDS.contains(&k.as_str()) {
+            if !v.is_null() {
+                out.push(format!(
+                    "{at}: {k} = {} is not used (not a usable value); the mapping's default applies",
+                    short(v)
+                ));
+            }
+        } else if !k.starts_with('_') {
+            out.push(format!(
+                "{at}: {k} = {} is not used by this robot",
+                short(v)
+            ));
+        }
+    }
+    out
+}
+
+/// Notes on every situation value of the environment this robot cannot use, whether or not a run
+/// reaches it (a run reports them once, at its start; [`resolve`] words them the same way).
+pub fn unused_values(env: &Environment) -> Vec<String> {
+    let mut out = Vec::new();
+    for (section, catalog) in [
+        ("objects_metadata", &env.objects_metadata),
+        ("assets_metadata", &env.assets_metadata),
+    ] {
+        let Some(c) = catalog else { continue };
+        for name in c.names() {
+            if let Some(md) = c.metadata(name) {
+                for (sname, s) in md.situations.iter() {
+                    out.extend(unused_members(&format!("{section}.{name}.\"{sname}\""), s));
+                }
+            }
+        }
+    }
+    out
+}
+
 fn short(v: &Value) -> String {
     let s = v.to_string();
     if s.chars().count() > 40 {
@@ -537,21 +579,8 @@ pub fn resolve(
     };
     let at = format!("{section}.{name}.\"{sname}\"");
     r.source = Some(at.clone());
+    r.notes.extend(unused_members(&at, s));
     let mut note = |msg: String| r.notes.push(format!("{at}: {msg}"));
-    // Values of the wrong type ("TODO", "todo", text where numbers belong) and members this robot does not
-    // read are reported, never used.
-    for (k, v) in &s.extra {
-        if FIELDS.contains(&k.as_str()) {
-            if !v.is_null() {
-                note(format!(
-                    "{k} = {} is not used (not a usable value); the mapping's default applies",
-                    short(v)
-                ));
-            }
-        } else if !k.starts_with('_') {
-            note(format!("{k} = {} is not used by this robot", short(v)));
-        }
-    }
     // The hand: the situation's hand_laterality, else the hand its name was matched for.
     let named = sname
         .to_ascii_lowercase()

@@ -1050,11 +1050,11 @@ impl ActionRun {
             return v(d);
         }
         if let Some(asset) = self.found_on.clone() {
-            let r = resolve(ctx.env, Target::Asset(&asset), hand, false, ctx.motion);
-            let d = r.detach;
-            // Only the detach direction is read here; notes about the asset's other fields come from the
-            // steps that use them.
-            if let Some(d) = d {
+            let found = self.found_asset.as_deref() == Some(asset.as_str());
+            let r = resolve(ctx.env, Target::Asset(&asset), hand, found, ctx.motion);
+            if let Some(d) = r.detach {
+                // Only the detach direction is read here: notes about its other fields (a bring pose in
+                // the frame of a FIND that did not look for the asset) belong to the steps that use them.
                 return v(d);
             }
         }
