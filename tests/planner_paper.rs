@@ -623,10 +623,11 @@ fn plan_requests_carry_temperature_and_top_p_on_the_wire() {
     let body = bt_builder::model::request_json("m", &req, false);
     assert_eq!(body["temperature"], serde_json::json!(0.2));
     assert_eq!(body["top_p"], serde_json::json!(0.5));
-    let mut s = bt_builder::planner::Settings::default();
-    s.temperature = 0.7;
-    s.top_p = 0.9;
-    c.set_settings(s);
+    c.set_settings(bt_builder::planner::Settings {
+        temperature: 0.7,
+        top_p: 0.9,
+        ..bt_builder::planner::Settings::default()
+    });
     c.cancel();
     let req = c.ask("x", None).unwrap();
     let body = bt_builder::model::request_json("m", &req, false);
