@@ -5,7 +5,8 @@ use std::time::Instant;
 
 use bt_builder::render::mesh::{unit_mesh, MeshKind};
 use bt_builder::render::{
-    encode_png, write_png, Camera, OffscreenRenderer, Primitive, RenderError, RenderScene, Shape,
+    encode_png, write_png, Camera, Group, IdImage, ObjectId, OffscreenRenderer, Part, Pattern,
+    Primitive, RenderError, RenderScene, Shape,
 };
 use nalgebra::{Isometry3, Point3, UnitQuaternion, Vector3};
 
@@ -502,7 +503,8 @@ fn render_shaders_translate_for_webgl2() {
     use wgpu::naga;
     use wgpu::naga::back::glsl;
     let shaders = [
-        ("shader.wgsl", include_str!("../app/render/shader.wgsl"), 7),
+        // Scene, shadow, outline, sky and id pass: vertex and fragment each (shadow: vertex only).
+        ("shader.wgsl", include_str!("../app/render/shader.wgsl"), 9),
         ("blit.wgsl", include_str!("../app/render/blit.wgsl"), 3),
     ];
     let options = glsl::Options {
@@ -640,4 +642,124 @@ fn render_to_rgba_one_shot_matches_the_shared_renderer() {
         start.elapsed()
     );
     assert!(once == shared);
+}
+
+fn render_ids(scene: &RenderScene, camera: &Camera) -> IdImage {
+    gpu().render_ids(scene, camera, W, H).expect("id render")
+}
+
+#[test]
+fn render_ids_name_the_nearest_primitive_and_line_up_with_the_colours() {
+    let (near_id, far_id) = (ObjectId::object(0), ObjectId::object(1));
+    let floor_id = ObjectId::new(Group::Scenery, 0, Part::Body);
+    let mut scene = floor();
+    scene.primitives[0].id = floor_id;
+    let scene = scene
+        .with(cube(0.8, 1.0, 0.0, 0.4, BLUE).with_id(far_id))
+        .with(cube(0.3, -1.0, 0.0, 0.45, RED).with_id(near_id));
+    let ids = render_ids(&scene, &front_camera());
+    let rgb = render(&scene, &front_camera());
+    assert_eq!(
+        ids.at(W / 2, H / 2),
+        near_id,
+        "the near box hides the far one"
+    );
+    assert!(
+        ids.count(|id| id == far_id) > 0,
+        "the far box shows around the near one"
+    );
+    assert_eq!(ids.at(0, 0), ObjectId::NONE, "the sky has no id");
+    assert_eq!(ids.at(W / 2, H - 1), floor_id);
+    // Every pixel the id pass gives to a box shows that box's colour (edges aside: the colour pass is
+    // anti-aliased, the id pass is not), and every red pixel is the near box.
+    let (mut near, mut red) = (0, 0);
+    for y in 0..H {
+        for x in 0..W {
+            let id = ids.at(x, y);
+            let p = px(&rgb, x, y);
+            let inner = (1..=1).all(|d| {
+                [
+                    (x + d, y),
+                    (x.wrapping_sub(d), y),
+                    (x, y + d),
+                    (x, y.wrapping_sub(d)),
+                ]
+                .iter()
+                .all(|&(a, b)| ids.at(a, b) == id)
+            });
+            if id == near_id && inner {
+                near += 1;
+                red += usize::from(is_red(p));
+            }
+            if is_red(p) {
+                assert_eq!(id, near_id, "red pixel ({x}, {y}) has id {id:?}");
+            }
+        }
+    }
+    assert!(
+        near > 100 && red == near,
+        "{red} of {near} near-box pixels are red"
+    );
+    // Same scene, same ids: the pass is deterministic.
+    assert_eq!(render_ids(&scene, &front_camera()), ids);
+}
+
+#[test]
+fn render_ids_of_translucent_primitives_follow_their_coverage() {
+    let far_id = ObjectId::object(1);
+    let glass_id = ObjectId::object(2);
+    let far = cube(0.8, 1.0, 0.0, 0.4, BLUE).with_id(far_id);
+    let glass = |alpha: f32| {
+        cube(0.4, -1.0, 0.0, 0.45, RED)
+            .with_color([0.8, 0.03, 0.03, alpha])
+            .with_id(glass_id)
+    };
+    let centre_id =
+        |alpha| render_ids(&floor().with(far).with(glass(alpha)), &front_camera()).at(W / 2, H / 2);
+    assert_eq!(
+        centre_id(0.6),
+        glass_id,
+        "mostly opaque glass takes the pixel"
+    );
+    assert_eq!(centre_id(0.1), far_id, "faint glass does not");
+}
+
+#[test]
+fn render_stain_pattern_marks_only_the_pixels_it_covers() {
+    // A stained disc seen from above on a white plate: part of it is stain, part clean plate.
+    let plate_id = ObjectId::object(0);
+    let stain_id = plate_id.with_part(Part::Stain);
+    let plate = Primitive::at(Shape::Disc { radius: 0.5 }, 0.0, 0.0, 0.3)
+        .with_rgb(0.85, 0.85, 0.82)
+        .with_id(plate_id);
+    let stain = Primitive::at(Shape::Disc { radius: 0.45 }, 0.0, 0.0, 0.302)
+        .with_color([0.24, 0.11, 0.04, 0.9])
+        .with_pattern(Pattern::Stain)
+        .with_id(stain_id);
+    let cam = Camera::look_at(Point3::new(0.0, -0.05, 1.6), Point3::new(0.0, 0.0, 0.3));
+    let scene = RenderScene::new().with(plate).with(stain);
+    let ids = render_ids(&scene, &cam);
+    let (stained, clean) = (
+        ids.count(|id| id == stain_id),
+        ids.count(|id| id == plate_id),
+    );
+    assert!(stained > 200, "stain pixels: {stained}");
+    assert!(
+        clean > 200,
+        "clean plate shows between the blotches: {clean}"
+    );
+    // Where the id pass says stain, the picture is darker than the clean plate.
+    let with = render(&scene, &cam);
+    let without = render(&RenderScene::new().with(plate), &cam);
+    let mut darker = 0;
+    for (i, &id) in ids.ids.iter().enumerate() {
+        if id == stain_id {
+            let sum = |img: &[u8]| (0..3).map(|c| img[4 * i + c] as i32).sum::<i32>();
+            darker += usize::from(sum(&with) + 60 < sum(&without));
+        }
+    }
+    assert!(
+        darker * 10 >= stained * 9,
+        "{darker} of {stained} stain pixels are darker"
+    );
 }

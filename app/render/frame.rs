@@ -6,7 +6,7 @@ use nalgebra::{Matrix3, Matrix4, Point3, Vector3};
 
 use super::camera::Camera;
 use super::mesh::MeshKind;
-use super::scene::{world_bounds, Primitive, RenderScene, Shape};
+use super::scene::{world_bounds, Pattern, Primitive, RenderScene, Shape};
 use super::shadow::SHADOW_MAP_SIZE;
 
 /// How many objects the contact shading considers; further ones cast no contact shade.
@@ -26,6 +26,9 @@ pub(crate) struct Instance {
     /// exponent applied to the baked occlusion (deeper cups are darker inside); it also turns on the sun
     /// shadow of the cup's wall on its inside.
     pub params: [f32; 4],
+    /// x: the packed [`super::ObjectId`] the id pass writes (exact in f32 below 2^24), y: the pattern
+    /// (0 plain, 1 stain), zw: unused.
+    pub extra: [f32; 4],
 }
 
 /// The per-frame uniform block; the layout matches `Globals` in shader.wgsl.
@@ -95,7 +98,7 @@ pub(crate) fn build(
         let depth = -(view * p.transform.column(3)).z;
         for (mesh, local) in pieces(&p.shape) {
             let inst = instance(p, &(p.transform * local));
-            if p.color[3] < 0.999 {
+            if p.color[3] < 0.999 || p.pattern != Pattern::Plain {
                 translucent.push((depth, mesh, inst));
             } else {
                 by_mesh[mesh_slot(mesh)].push(inst);
@@ -252,6 +255,15 @@ fn instance(p: &Primitive, model: &Matrix4<f32>) -> Instance {
             p.gloss.clamp(0.0, 1.0),
             tile,
             cavity,
+        ],
+        extra: [
+            p.id.raw() as f32,
+            match p.pattern {
+                Pattern::Plain => 0.0,
+                Pattern::Stain => 1.0,
+            },
+            0.0,
+            0.0,
         ],
     }
 }

@@ -19,6 +19,7 @@ mod blit;
 mod camera;
 mod error;
 mod frame;
+mod ids;
 pub mod mesh;
 #[cfg(not(target_arch = "wasm32"))]
 mod offscreen;
@@ -34,14 +35,17 @@ pub use blit::Blit;
 pub use camera::Camera;
 pub use error::RenderError;
 pub use frame::MAX_OCCLUDERS;
+pub use ids::{Group, IdImage, ObjectId, Part};
 #[cfg(not(target_arch = "wasm32"))]
 pub use offscreen::{render_to_rgba, OffscreenRenderer, OFFSCREEN_FORMAT, OFFSCREEN_SAMPLES};
-pub use pipeline::DEPTH_FORMAT;
+pub use pipeline::{DEPTH_FORMAT, ID_FORMAT};
 pub use png::encode_png;
 #[cfg(not(target_arch = "wasm32"))]
 pub use png::write_png;
 pub use readback::{padded_bytes_per_row, Readback};
 pub use renderer::Renderer;
-pub use scene::{Lighting, Primitive, RenderScene, Shape, CUP_BOTTOM_FRACTION, CUP_WALL_FRACTION};
+pub use scene::{
+    Lighting, Pattern, Primitive, RenderScene, Shape, CUP_BOTTOM_FRACTION, CUP_WALL_FRACTION,
+};
 pub use shadow::SHADOW_MAP_SIZE;
 pub use target::RenderTarget;

@@ -2,6 +2,7 @@
 //! bytes without a window, for tests, screenshots and the robot's egocentric camera image.
 
 use super::camera::Camera;
+use super::ids::IdImage;
 use super::readback::Readback;
 use super::renderer::Renderer;
 use super::scene::RenderScene;
@@ -22,6 +23,7 @@ pub struct OffscreenRenderer {
     queue: wgpu::Queue,
     renderer: Renderer,
     target: Option<RenderTarget>,
+    id_target: Option<RenderTarget>,
     adapter_info: wgpu::AdapterInfo,
 }
 
@@ -68,6 +70,7 @@ impl OffscreenRenderer {
             queue,
             renderer,
             target: None,
+            id_target: None,
         })
     }
 
@@ -95,12 +98,7 @@ impl OffscreenRenderer {
         width: u32,
         height: u32,
     ) -> Result<Vec<u8>, RenderError> {
-        let max = self.device.limits().max_texture_dimension_2d;
-        if width == 0 || height == 0 || width > max || height > max {
-            return Err(RenderError::BadImage(format!(
-                "cannot render {width}x{height}: each side must be 1..={max}"
-            )));
-        }
+        self.check_size(width, height)?;
         let size = (width, height);
         let target = match &mut self.target {
             Some(t) => {
@@ -122,6 +120,50 @@ impl OffscreenRenderer {
         let readback = Readback::copy(&self.device, &mut encoder, &target.color)?;
         self.queue.submit([encoder.finish()]);
         readback.wait(&self.device)
+    }
+
+    /// Renders the id pass of `scene` through `camera` at `width` x `height`: which primitive's
+    /// [`super::ObjectId`] each pixel of [`OffscreenRenderer::render`]'s image (same arguments) shows.
+    /// Blocks until the GPU is done.
+    pub fn render_ids(
+        &mut self,
+        scene: &RenderScene,
+        camera: &Camera,
+        width: u32,
+        height: u32,
+    ) -> Result<IdImage, RenderError> {
+        self.check_size(width, height)?;
+        let size = (width, height);
+        let target = match &mut self.id_target {
+            Some(t) => {
+                t.ensure_size(&self.device, size);
+                t
+            }
+            None => self
+                .id_target
+                .insert(RenderTarget::for_ids(&self.device, size)),
+        };
+        let mut encoder = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("offscreen ids"),
+            });
+        self.renderer
+            .render_ids(&mut encoder, target, scene, camera);
+        let readback = Readback::copy(&self.device, &mut encoder, &target.color)?;
+        self.queue.submit([encoder.finish()]);
+        let rgba = readback.wait(&self.device)?;
+        Ok(IdImage::from_rgba(width, height, &rgba))
+    }
+
+    fn check_size(&self, width: u32, height: u32) -> Result<(), RenderError> {
+        let max = self.device.limits().max_texture_dimension_2d;
+        if width == 0 || height == 0 || width > max || height > max {
+            return Err(RenderError::BadImage(format!(
+                "cannot render {width}x{height}: each side must be 1..={max}"
+            )));
+        }
+        Ok(())
     }
 }
 

@@ -8,6 +8,10 @@ use super::shadow::ShadowMap;
 /// The depth format every target of this renderer uses.
 pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 
+/// The colour format of id-pass targets: the 24-bit [`super::ObjectId`] in red (low byte), green and blue,
+/// single-sampled (ids must not be blended at edges).
+pub const ID_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
+
 /// Everything a renderer draws with.
 pub(crate) struct Pipelines {
     /// Binds the uniform block alone (the shadow pass).
@@ -19,6 +23,9 @@ pub(crate) struct Pipelines {
     pub translucent: wgpu::RenderPipeline,
     pub outline: wgpu::RenderPipeline,
     pub sky: wgpu::RenderPipeline,
+    /// The id pass: every primitive (translucent ones too, where they cover enough) writes its object id
+    /// into an [`ID_FORMAT`] target, depth-tested, single-sampled.
+    pub ids: wgpu::RenderPipeline,
 }
 
 impl Pipelines {
@@ -84,6 +91,7 @@ impl Pipelines {
         let outline = mesh_pipeline(device, &target, Kind::Outline);
         let sky = sky_pipeline(device, &target);
         let shadow = ShadowMap::new(device, &shader, &uniform_layout);
+        let ids = id_pipeline(device, &shader, &uniform_layout);
         Self {
             uniform_layout,
             globals_layout,
@@ -92,16 +100,17 @@ impl Pipelines {
             translucent,
             outline,
             sky,
+            ids,
         }
     }
 }
 
 const VERTEX_ATTRIBUTES: [wgpu::VertexAttribute; 3] =
     wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32];
-const INSTANCE_ATTRIBUTES: [wgpu::VertexAttribute; 9] = wgpu::vertex_attr_array![
+const INSTANCE_ATTRIBUTES: [wgpu::VertexAttribute; 10] = wgpu::vertex_attr_array![
     3 => Float32x4, 4 => Float32x4, 5 => Float32x4, 6 => Float32x4,
     7 => Float32x4, 8 => Float32x4, 9 => Float32x4,
-    10 => Float32x4, 11 => Float32x4,
+    10 => Float32x4, 11 => Float32x4, 12 => Float32x4,
 ];
 
 /// The two vertex buffers of every mesh draw: unit mesh vertices, then per-instance records.
@@ -222,6 +231,52 @@ fn sky_pipeline(device: &wgpu::Device, t: &Target) -> wgpu::RenderPipeline {
             compilation_options: Default::default(),
             targets: &[Some(wgpu::ColorTargetState {
                 format: t.format,
+                blend: None,
+                write_mask: wgpu::ColorWrites::ALL,
+            })],
+        }),
+        multiview_mask: None,
+        cache: None,
+    })
+}
+
+fn id_pipeline(
+    device: &wgpu::Device,
+    shader: &wgpu::ShaderModule,
+    uniform_layout: &wgpu::BindGroupLayout,
+) -> wgpu::RenderPipeline {
+    let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some("render ids layout"),
+        bind_group_layouts: &[Some(uniform_layout)],
+        immediate_size: 0,
+    });
+    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        label: Some("render ids"),
+        layout: Some(&layout),
+        vertex: wgpu::VertexState {
+            module: shader,
+            entry_point: Some("vs_id"),
+            compilation_options: Default::default(),
+            buffers: &vertex_buffers(),
+        },
+        primitive: wgpu::PrimitiveState {
+            cull_mode: Some(wgpu::Face::Back),
+            ..Default::default()
+        },
+        depth_stencil: Some(wgpu::DepthStencilState {
+            format: DEPTH_FORMAT,
+            depth_write_enabled: Some(true),
+            depth_compare: Some(wgpu::CompareFunction::Less),
+            stencil: Default::default(),
+            bias: Default::default(),
+        }),
+        multisample: Default::default(),
+        fragment: Some(wgpu::FragmentState {
+            module: shader,
+            entry_point: Some("fs_id"),
+            compilation_options: Default::default(),
+            targets: &[Some(wgpu::ColorTargetState {
+                format: ID_FORMAT,
                 blend: None,
                 write_mask: wgpu::ColorWrites::ALL,
             })],

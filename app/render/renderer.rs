@@ -229,6 +229,73 @@ impl Renderer {
         }
     }
 
+    /// Records the id pass: clears `target` (made with [`RenderTarget::for_ids`]) and draws `scene`
+    /// through `camera` writing each primitive's [`super::ObjectId`] instead of a colour, depth-tested, so
+    /// every pixel holds the id of the nearest primitive there (0 where only background shows). The
+    /// geometry, camera and image size are those of the colour pass, so the ids line up with the picture.
+    /// Translucent primitives and stains take their pixels only where they cover at least 30%.
+    pub fn render_ids(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        target: &RenderTarget,
+        scene: &RenderScene,
+        camera: &Camera,
+    ) {
+        let frame = frame::build(scene, camera, target.size, false);
+        let globals = self
+            .device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("render ids globals"),
+                contents: bytemuck::bytes_of(&frame.globals),
+                usage: wgpu::BufferUsages::UNIFORM,
+            });
+        let uniforms = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("render ids uniforms"),
+            layout: &self.pipelines.uniform_layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: globals.as_entire_binding(),
+            }],
+        });
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("render ids"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: &target.color_view,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                    store: wgpu::StoreOp::Store,
+                },
+            })],
+            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                view: &target.depth_view,
+                depth_ops: Some(wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(1.0),
+                    store: wgpu::StoreOp::Discard,
+                }),
+                stencil_ops: None,
+            }),
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        if frame.instances.is_empty() {
+            return;
+        }
+        let instances = self
+            .device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("render ids instances"),
+                contents: bytemuck::cast_slice(&frame.instances),
+                usage: wgpu::BufferUsages::VERTEX,
+            });
+        pass.set_pipeline(&self.pipelines.ids);
+        pass.set_bind_group(0, &uniforms, &[]);
+        self.draw_batches(&mut pass, &instances, &frame.opaque);
+        self.draw_batches(&mut pass, &instances, &frame.translucent);
+    }
+
     /// Draws each batch, binding the instance buffer at the batch's offset, so no draw relies on a nonzero
     /// first instance (which downlevel backends support unevenly).
     fn draw_batches(

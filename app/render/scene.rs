@@ -4,6 +4,8 @@
 
 use nalgebra::{Isometry3, Matrix4, Vector3};
 
+use super::ids::ObjectId;
+
 /// The shape of one primitive, in its own frame. Every shape is centred on its frame's origin except the
 /// flat ones (disc, plane), which lie in the frame's XY plane facing +Z.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -96,6 +98,22 @@ pub struct Primitive {
     pub highlight: bool,
     /// Shininess from 0 (matte) to 1 (glossy, e.g. ceramic or liquid).
     pub gloss: f32,
+    /// What the id pass writes for this primitive's pixels ([`ObjectId::NONE`] unless tagged).
+    pub id: ObjectId,
+    /// How the colour is laid over the surface: plain, or as an uneven stain.
+    pub pattern: Pattern,
+}
+
+/// How a primitive's colour covers its surface.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Pattern {
+    /// Evenly, at the colour's alpha.
+    #[default]
+    Plain,
+    /// As a dried stain on a disc: a darker ring near the edge and uneven blotches inside, with the surface
+    /// below showing through between them (the colour's alpha is the darkest coverage). The id pass marks
+    /// only the pixels the stain visibly covers.
+    Stain,
 }
 
 impl Primitive {
@@ -107,7 +125,21 @@ impl Primitive {
             color: [0.7, 0.7, 0.7, 1.0],
             highlight: false,
             gloss: 0.2,
+            id: ObjectId::NONE,
+            pattern: Pattern::Plain,
         }
+    }
+
+    /// The same primitive tagged with `id` for the id pass.
+    pub fn with_id(mut self, id: ObjectId) -> Self {
+        self.id = id;
+        self
+    }
+
+    /// The same primitive drawn with `pattern`.
+    pub fn with_pattern(mut self, pattern: Pattern) -> Self {
+        self.pattern = pattern;
+        self
     }
 
     /// A primitive translated to `(x, y, z)` with no rotation.
@@ -159,6 +191,29 @@ impl Primitive {
         )
         .with_color(color)
         .with_gloss(0.8)
+    }
+
+    /// A dried stain on the inner bottom of a cup drawn with `cup_pose` and `Shape::Cup { radius, height }`:
+    /// a [`Pattern::Stain`] disc just above the bottom, coloured `color` (its alpha is the densest
+    /// coverage), matte.
+    pub fn stain_in_cup(
+        cup_pose: Isometry3<f32>,
+        radius: f32,
+        height: f32,
+        color: [f32; 4],
+    ) -> Self {
+        let inner_radius = radius * (1.0 - CUP_WALL_FRACTION) * 0.995;
+        let bottom = -height / 2.0 + height * CUP_BOTTOM_FRACTION;
+        let pose = cup_pose * Isometry3::translation(0.0, 0.0, bottom + 0.0008);
+        Self::new(
+            Shape::Disc {
+                radius: inner_radius,
+            },
+            pose,
+        )
+        .with_color(color)
+        .with_gloss(0.3)
+        .with_pattern(Pattern::Stain)
     }
 }
 

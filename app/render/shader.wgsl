@@ -39,6 +39,8 @@ struct VertexIn {
     @location(9) n2: vec4<f32>,
     @location(10) color: vec4<f32>,
     @location(11) params: vec4<f32>,
+    // x: object id for the id pass, y: pattern (0 plain, 1 stain).
+    @location(12) extra: vec4<f32>,
 };
 
 struct VertexOut {
@@ -51,6 +53,8 @@ struct VertexOut {
     // Position and sun direction in the unit mesh's frame, for the sun shadow inside cups.
     @location(5) local: vec3<f32>,
     @location(6) local_sun: vec3<f32>,
+    // The pattern (0 plain, 1 stain).
+    @location(7) pattern: f32,
 };
 
 const CUP_INNER: f32 = 0.92;
@@ -70,6 +74,7 @@ fn vs_main(v: VertexIn) -> VertexOut {
     out.local = v.position;
     // The model's inverse linear part is the transpose of the normal matrix.
     out.local_sun = transpose(normal_m) * g.sun_dir.xyz;
+    out.pattern = v.extra.y;
     return out;
 }
 
@@ -152,6 +157,37 @@ fn cup_sun(p: vec3<f32>, l: vec3<f32>) -> f32 {
     return 1.0 - smoothstep(CUP_INNER - 0.04, CUP_INNER + 0.02, length(q));
 }
 
+// A stable hash of a 2D point to 0..1 (no trigonometry, so it is the same on every backend).
+fn hash12(p: vec2<f32>) -> f32 {
+    var p3 = fract(vec3<f32>(p.x, p.y, p.x) * 0.1031);
+    p3 = p3 + dot(p3, p3.yzx + 33.33);
+    return fract((p3.x + p3.y) * p3.z);
+}
+
+// Smooth value noise, 0..1.
+fn value_noise(p: vec2<f32>) -> f32 {
+    let i = floor(p);
+    let f = fract(p);
+    let u = f * f * (3.0 - 2.0 * f);
+    let a = hash12(i);
+    let b = hash12(i + vec2<f32>(1.0, 0.0));
+    let c = hash12(i + vec2<f32>(0.0, 1.0));
+    let d = hash12(i + vec2<f32>(1.0, 1.0));
+    return mix(mix(a, b, u.x), mix(c, d, u.x), u.y);
+}
+
+// Coverage (0..1) of a dried coffee stain at `q` on a unit disc: a ring where the liquid's edge dried,
+// uneven along its length, and blotches of film inside it, with clean surface between them.
+fn stain_coverage(q: vec2<f32>) -> f32 {
+    let r = length(q);
+    let wobble = value_noise(q * 5.0 + vec2<f32>(3.1, 7.7));
+    let edge = 0.86 + 0.07 * (wobble - 0.5);
+    let ring = smoothstep(edge - 0.16, edge - 0.02, r) * (1.0 - smoothstep(edge, edge + 0.05, r));
+    let n = 0.6 * value_noise(q * 3.2 + vec2<f32>(11.0, 5.0)) + 0.4 * value_noise(q * 7.5 + vec2<f32>(2.0, 19.0));
+    let film = smoothstep(0.5, 0.66, n) * (1.0 - smoothstep(edge - 0.1, edge, r));
+    return clamp(max(ring * (0.7 + 0.3 * wobble), 0.85 * film), 0.0, 1.0);
+}
+
 fn tonemap(c: vec3<f32>) -> vec3<f32> {
     // Identity up to the knee, then a smooth roll-off towards 1 so highlights do not clip hard.
     let knee = 0.8;
@@ -209,7 +245,51 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) ve
         let rim = pow(1.0 - max(dot(n, v), 0.0), 2.0);
         color = color * 1.1 + g.highlight.rgb * (0.08 + 0.7 * rim);
     }
-    return vec4<f32>(encode(tonemap(color)), in.color.a);
+    var alpha = in.color.a;
+    if (in.pattern > 0.5) {
+        let cover = stain_coverage(in.local.xy);
+        // Denser stain is darker as well as more opaque.
+        color = color * mix(1.0, 0.6, cover);
+        alpha = alpha * cover;
+    }
+    return vec4<f32>(encode(tonemap(color)), alpha);
+}
+
+// Below this coverage a translucent or stain pixel does not take the id of what is drawn there.
+const ID_MIN_COVERAGE: f32 = 0.3;
+
+struct IdOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) @interpolate(flat) id: u32,
+    // x: alpha, y: pattern.
+    @location(1) @interpolate(flat) look: vec2<f32>,
+    @location(2) local: vec3<f32>,
+};
+
+// The id pass: the same geometry through the same camera, writing each primitive's 24-bit object id.
+@vertex
+fn vs_id(v: VertexIn) -> IdOut {
+    let model = mat4x4<f32>(v.m0, v.m1, v.m2, v.m3);
+    var out: IdOut;
+    out.clip = g.view_proj * (model * vec4<f32>(v.position, 1.0));
+    // round(), not + 0.5: ids reach 2^23, where f32 has no room for halves.
+    out.id = u32(round(max(v.extra.x, 0.0)));
+    out.look = vec2<f32>(v.color.a, v.extra.y);
+    out.local = v.position;
+    return out;
+}
+
+@fragment
+fn fs_id(in: IdOut) -> @location(0) vec4<f32> {
+    var cover = in.look.x;
+    if (in.look.y > 0.5) {
+        cover = cover * stain_coverage(in.local.xy);
+    }
+    if (cover < ID_MIN_COVERAGE) {
+        discard;
+    }
+    let id = in.id;
+    return vec4<f32>(f32(id & 255u), f32((id >> 8u) & 255u), f32((id >> 16u) & 255u), 255.0) / 255.0;
 }
 
 // Highlight outline: the highlighted object's back faces pushed a few pixels outwards from its centre

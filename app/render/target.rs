@@ -30,6 +30,11 @@ impl RenderTarget {
         Self::with_sample_count(device, size, format, 1)
     }
 
+    /// Creates a target for the id pass ([`Renderer::render_ids`]): [`super::ID_FORMAT`], single-sampled.
+    pub fn for_ids(device: &wgpu::Device, size: (u32, u32)) -> Self {
+        Self::with_sample_count(device, size, super::ID_FORMAT, 1)
+    }
+
     /// Creates a target matching `renderer`'s colour format and sample count.
     pub fn for_renderer(device: &wgpu::Device, renderer: &Renderer, size: (u32, u32)) -> Self {
         Self::with_sample_count(

@@ -2,12 +2,15 @@
 //! it is seen from (the robot's head camera, an overview).
 
 use super::world::{AssetBody, AssetKind, BodyShape, ObjectBody, Snapshot, World};
-use crate::render::{Camera, Primitive, RenderScene, Shape};
+use crate::render::{Camera, Group, ObjectId, Part, Primitive, RenderScene, Shape};
 use crate::robot::Shape as LinkShape;
 use nalgebra::{Isometry3, Point3, Vector3};
 
 /// Coffee brown, linear RGB.
 const COFFEE: [f32; 4] = [0.11, 0.045, 0.015, 1.0];
+
+/// Dried coffee, linear RGBA; alpha is the densest coverage of the stain pattern.
+const STAIN: [f32; 4] = [0.24, 0.11, 0.04, 0.9];
 
 fn f32s(iso: &Isometry3<f64>) -> Isometry3<f32> {
     iso.cast::<f32>()
@@ -60,7 +63,8 @@ fn solid(shape: BodyShape) -> Shape {
     }
 }
 
-fn asset_primitives(a: &AssetBody, highlight: bool, out: &mut RenderScene) {
+/// The primitives of asset `a`, tagged with `id` (its liquid and dirt with their own parts of it).
+fn asset_primitives(a: &AssetBody, id: ObjectId, highlight: bool, out: &mut RenderScene) {
     let color = palette(&a.name);
     let s = a.shape.size();
     match (a.kind, a.shape) {
@@ -78,7 +82,8 @@ fn asset_primitives(a: &AssetBody, highlight: bool, out: &mut RenderScene) {
                 )
                 .with_color(color)
                 .with_gloss(0.25)
-                .highlighted(highlight),
+                .highlighted(highlight)
+                .with_id(id),
             );
             let leg = 0.05;
             for (sx, sy) in [(-1.0, -1.0), (-1.0, 1.0), (1.0, -1.0), (1.0, 1.0)] {
@@ -91,7 +96,8 @@ fn asset_primitives(a: &AssetBody, highlight: bool, out: &mut RenderScene) {
                         },
                         f32s(&(a.pose * Isometry3::translation(x, y, (s[2] - top) / 2.0))),
                     )
-                    .with_rgb(0.25, 0.25, 0.27),
+                    .with_rgb(0.25, 0.25, 0.27)
+                    .with_id(id),
                 );
             }
             if a.dirt > 0.0 {
@@ -103,7 +109,8 @@ fn asset_primitives(a: &AssetBody, highlight: bool, out: &mut RenderScene) {
                         },
                         f32s(&(a.pose * Isometry3::translation(0.0, 0.0, s[2] + 0.001))),
                     )
-                    .with_color([0.2, 0.13, 0.05, (0.85 * a.dirt) as f32]),
+                    .with_color([0.2, 0.13, 0.05, (0.85 * a.dirt) as f32])
+                    .with_id(id.with_part(Part::Stain)),
                 );
             }
         }
@@ -119,12 +126,16 @@ fn asset_primitives(a: &AssetBody, highlight: bool, out: &mut RenderScene) {
                     pose,
                 )
                 .with_color(color)
-                .highlighted(highlight),
+                .highlighted(highlight)
+                .with_id(id),
             );
             if a.liquid > 0.0 {
                 let capacity = std::f64::consts::PI * (s[0] / 2.0).powi(2) * s[2] * 1000.0;
                 let fill = (a.liquid / capacity * 4.0).clamp(0.03, 0.95) as f32;
-                out.push(Primitive::liquid_in_cup(pose, r, h, fill, COFFEE));
+                out.push(
+                    Primitive::liquid_in_cup(pose, r, h, fill, COFFEE)
+                        .with_id(id.with_part(Part::Liquid)),
+                );
             }
         }
         (AssetKind::Container, BodyShape::Box(_)) => {
@@ -157,7 +168,8 @@ fn asset_primitives(a: &AssetBody, highlight: bool, out: &mut RenderScene) {
                         f32s(&(a.pose * Isometry3::translation(at[0], at[1], at[2]))),
                     )
                     .with_color(color)
-                    .highlighted(highlight),
+                    .highlighted(highlight)
+                    .with_id(id),
                 );
             }
             if a.openable && !a.open {
@@ -169,7 +181,8 @@ fn asset_primitives(a: &AssetBody, highlight: bool, out: &mut RenderScene) {
                         },
                         f32s(&(a.pose * Isometry3::translation(0.0, 0.0, s[2] - wall / 2.0))),
                     )
-                    .with_color([0.1, 0.1, 0.12, 0.85]),
+                    .with_color([0.1, 0.1, 0.12, 0.85])
+                    .with_id(id),
                 );
             }
         }
@@ -177,15 +190,18 @@ fn asset_primitives(a: &AssetBody, highlight: bool, out: &mut RenderScene) {
             out.push(
                 Primitive::new(solid(a.shape), shape_center(&a.pose, s[2]))
                     .with_color(color)
-                    .highlighted(highlight),
+                    .highlighted(highlight)
+                    .with_id(id),
             );
         }
     }
 }
 
+/// The primitives of object `o` at `pose`, tagged with `id` (its liquid and stain with their own parts).
 fn object_primitives(
     o: &ObjectBody,
     pose: &Isometry3<f64>,
+    id: ObjectId,
     highlight: bool,
     out: &mut RenderScene,
 ) {
@@ -206,27 +222,29 @@ fn object_primitives(
                 center,
             )
             .with_color(color)
-            .highlighted(highlight),
+            .highlighted(highlight)
+            .with_id(id),
         );
         if o.liquid > 1e-4 {
             let capacity = std::f64::consts::PI * (s[0] / 2.0).powi(2) * s[2] * 1000.0;
             let fill = (o.liquid / (capacity * 0.8)).clamp(0.05, 0.95) as f32;
-            out.push(Primitive::liquid_in_cup(center, r, h, fill, COFFEE));
+            out.push(
+                Primitive::liquid_in_cup(center, r, h, fill, COFFEE)
+                    .with_id(id.with_part(Part::Liquid)),
+            );
         } else if o.stained {
-            // A faint brown film on the bottom: empty, but it has held coffee.
-            out.push(Primitive::liquid_in_cup(
-                center,
-                r,
-                h,
-                0.01,
-                [0.36, 0.22, 0.12, 0.55],
-            ));
+            // Dried coffee on the bottom: a ring and blotches, the white cup showing between them. Empty,
+            // but it has held coffee.
+            out.push(
+                Primitive::stain_in_cup(center, r, h, STAIN).with_id(id.with_part(Part::Stain)),
+            );
         }
     } else {
         out.push(
             Primitive::new(solid(o.shape), center)
                 .with_color(color)
-                .highlighted(highlight),
+                .highlighted(highlight)
+                .with_id(id),
         );
     }
 }
@@ -250,7 +268,10 @@ fn link_shape(s: &LinkShape) -> Shape {
     }
 }
 
-/// The world as primitives: floor, assets, objects (with liquid and stains) and the robot's links.
+/// The world as primitives: floor, assets, objects (with liquid and stains) and the robot's links. Each
+/// primitive carries the [`ObjectId`] of what it shows (`Group::Object` by object index, `Group::Asset` by
+/// asset index, `Group::Robot` by link index; liquid and stains as their own parts), so id renders tell
+/// which pixels show which thing.
 /// `highlight` names an object or asset (instance, type or asset name) to outline, such as the current
 /// action's target.
 pub fn scene_of(world: &World, highlight: Option<&str>) -> RenderScene {
@@ -261,12 +282,16 @@ pub fn scene_of(world: &World, highlight: Option<&str>) -> RenderScene {
 /// parts (shapes, names, the robot model) come from `world`, everything that moves from the snapshot.
 pub fn scene_of_snapshot(world: &World, snap: &Snapshot, highlight: Option<&str>) -> RenderScene {
     let mut out = RenderScene::new().with_floor(12.0, 0.5, [0.78, 0.74, 0.68]);
+    for p in &mut out.primitives {
+        p.id = ObjectId::new(Group::Scenery, 0, Part::Body);
+    }
     for (i, a) in world.assets.iter().enumerate() {
         let mut a = a.clone();
         if let Some(s) = snap.assets.get(i) {
             (a.liquid, a.dirt, a.open) = *s;
         }
-        asset_primitives(&a, highlight == Some(a.name.as_str()), &mut out);
+        let id = ObjectId::new(Group::Asset, i, Part::Body);
+        asset_primitives(&a, id, highlight == Some(a.name.as_str()), &mut out);
     }
     for (i, o) in world.objects.iter().enumerate() {
         let lit = highlight.is_some_and(|h| h == o.name || h == o.type_name);
@@ -279,7 +304,7 @@ pub fn scene_of_snapshot(world: &World, snap: &Snapshot, highlight: Option<&str>
             }
             None => world.object_pose(i),
         };
-        object_primitives(&o, &pose, lit, &mut out);
+        object_primitives(&o, &pose, ObjectId::object(i), lit, &mut out);
     }
     let mut robot = world.robot.clone();
     robot.base = snap.base;
@@ -287,13 +312,14 @@ pub fn scene_of_snapshot(world: &World, snap: &Snapshot, highlight: Option<&str>
         robot.q = snap.q.clone();
     }
     let poses = robot.link_poses();
-    for (link, pose) in robot.model.links.iter().zip(&poses) {
+    for (k, (link, pose)) in robot.model.links.iter().zip(&poses).enumerate() {
         for v in &link.visuals {
             let p = pose * v.origin;
             out.push(
                 Primitive::new(link_shape(&v.shape), f32s(&p))
                     .with_color(v.color)
-                    .with_gloss(0.4),
+                    .with_gloss(0.4)
+                    .with_id(ObjectId::new(Group::Robot, k, Part::Body)),
             );
         }
     }
