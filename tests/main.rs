@@ -2,6 +2,7 @@
 
 mod actions;
 mod btcpp;
+mod check_images;
 mod cli;
 mod conformance;
 mod crash;
