@@ -747,8 +747,15 @@ fn run_trial(
     let (tree, valid) = match &p.fixed {
         Some((tree, _, _)) => {
             let findings = verify(tree, &p.actions, &drawn.environment);
-            let valid = !findings.iter().any(|f| f.severity == Severity::Error);
-            (tree.clone(), valid)
+            let errors: Vec<String> = findings
+                .iter()
+                .filter(|f| f.severity == Severity::Error)
+                .map(|f| f.message.clone())
+                .collect();
+            if !errors.is_empty() {
+                record.note = Some(format!("verifier errors: {}", errors.join("; ")));
+            }
+            (tree.clone(), errors.is_empty())
         }
         None => {
             let prov = recorded.as_ref().expect("checked: planning has a provider");
@@ -843,7 +850,9 @@ fn run_trial(
     record.success = result.all_met();
     record.ticks = result.ticks;
     record.sim_time = result.sim_time;
-    record.note = result.note.clone();
+    if result.note.is_some() || record.note.is_none() {
+        record.note = result.note.clone();
+    }
     let mut checks = lock(&checks).clone();
     if p.perception == "vlm" {
         let stem = store::trial_stem(&record);
