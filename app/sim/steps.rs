@@ -1209,14 +1209,24 @@ fn current_hand(world: &World, motion: &MotionMap) -> Hand {
     motion.hand_of_tool(name).unwrap_or(motion.defaults.hand)
 }
 
-/// The arm the world grasps with now.
-fn current_arm<'c>(world: &World, ctx: &'c Context<'_>) -> &'c Arm {
+/// The arm the world grasps with now (the skills file's `arm` if the motion map names none).
+fn current_arm(world: &World, ctx: &Context<'_>) -> Arm {
     let hand = current_hand(world, ctx.motion);
-    ctx.motion
+    match ctx
+        .motion
         .arms
         .get(&hand)
         .or_else(|| ctx.motion.arms.values().next())
-        .expect("a motion map has at least the default arm")
+    {
+        Some(a) => a.clone(),
+        None => Arm {
+            tool_link: ctx.skills.tool_link.clone(),
+            gripper_joint: ctx.skills.gripper_joint.clone(),
+            gripper_range: ctx.skills.gripper_range,
+            ik_seeds: ctx.skills.ik_seeds.clone(),
+            poses: ctx.skills.poses.clone(),
+        },
+    }
 }
 
 /// Switches the grasping arm to `hand` (only ever called with an empty hand).
