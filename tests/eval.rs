@@ -588,3 +588,35 @@ fn wilson_intervals_and_compare_marks_only_separated_rates() {
     let (t, n) = report::compare((&info, &all), (&info, &most), ("A", "B"));
     assert_eq!(n, 0, "{t}");
 }
+
+#[test]
+fn light_and_camera_jitter_change_what_the_vlm_is_shown() {
+    use bt_builder::render::{Camera, Lighting};
+    let scene = Scene::load_dir(root().join("scenes/cafe")).unwrap();
+    let v: Variations =
+        toml::from_str("light = true\ncamera_jitter = { position = 0.02, degrees = 2.0 }\n")
+            .unwrap();
+    let d = draw(&scene.environment, &v, 5).unwrap();
+    // Render parameters only: the simulation block is untouched.
+    assert_eq!(
+        d.environment.to_json_string(),
+        scene.environment.to_json_string()
+    );
+    let mut light = Lighting::default();
+    let before = light.sun_direction;
+    let cam0 = Camera::look_at([0.0, 0.0, 1.2].into(), [1.0, 0.0, 0.8].into());
+    let mut cam = cam0;
+    d.render.apply(&mut light, &mut cam);
+    assert_ne!(light.sun_direction, before);
+    assert!(light.sun_direction[2] < 0.0, "the sun shines down");
+    let shift = (cam.eye - cam0.eye).norm();
+    assert!(shift > 0.0 && shift <= 0.02 * 3f32.sqrt() + 1e-6, "{shift}");
+    let (a, b) = (cam0.target - cam0.eye, cam.target - cam.eye);
+    assert!((a.norm() - b.norm()).abs() < 1e-4);
+    let angle = (a.dot(&b) / (a.norm() * b.norm()))
+        .clamp(-1.0, 1.0)
+        .acos()
+        .to_degrees();
+    assert!(angle > 0.0 && angle < 2.9, "{angle}");
+    assert!(d.summary["light"]["elevation_deg"].as_f64().is_some());
+}
