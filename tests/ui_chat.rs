@@ -312,3 +312,85 @@ fn the_chat_settings_hold_temperature_and_top_p() {
     let json = serde_json::to_string(&h.state_mut().chat_mut().session()).unwrap();
     assert!(json.contains("\"top_p\":0.8"), "{json}");
 }
+
+#[test]
+fn the_chat_settings_take_a_prompt_folder_in_the_papers_layout() {
+    let dir = std::env::temp_dir().join(format!("bt-ui-paper-prompts-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    for (f, t) in [
+        ("system.txt", "UI-TEST-SYSTEM: plan for the robot."),
+        (
+            "role_prompt.txt",
+            "[user]\nUI-TEST-ROLE\n[assistant]\nNext, please.",
+        ),
+        (
+            "environment_prompt.txt",
+            "[user]\nUI-TEST-ENV\n[assistant]\nNext, please.",
+        ),
+        (
+            "output_prompt.txt",
+            "[user]\nUI-TEST-OUTPUT\n[assistant]\nNext, please.",
+        ),
+        (
+            "action_prompt.txt",
+            "[user]\nUI-TEST-ACTIONS\nNODE_DEFINITION_PLACEHOLDER\n[assistant]\nNext, please.",
+        ),
+        (
+            "example_prompt.txt",
+            "[user]\nUI-TEST-EXAMPLES\n[assistant]\nNext, please.",
+        ),
+        (
+            "query.txt",
+            "Start working.\n{\"environment\":[ENVIRONMENT]}\n{\"instruction\": [INSTRUCTION]}",
+        ),
+    ] {
+        std::fs::write(dir.join(f), t).unwrap();
+    }
+    let server = TestServer::start(|_, _| Reply::completion(GOOD));
+    let mut h = app(&server);
+    h.state_mut().model_settings_mut().prompts_dir = dir.display().to_string();
+    h.state_mut().prompts_changed();
+    let info = h
+        .state()
+        .chat_entries()
+        .iter()
+        .rev()
+        .find_map(|x| match x {
+            ChatEntry::Info(t) => Some(t.clone()),
+            _ => None,
+        })
+        .unwrap();
+    assert!(info.contains("role_prompt.txt"), "{info}");
+    assert!(
+        info.contains("self_prompt.txt: prompts/self_prompt.txt (built in"),
+        "{info}"
+    );
+    send_chat(&mut h, "throw away the cup");
+    until(&mut h, |e| {
+        e.iter().any(|x| matches!(x, ChatEntry::Accepted { .. }))
+    });
+    let body = server.requests()[0].json();
+    let msgs = body["messages"].as_array().unwrap();
+    assert_eq!(msgs.len(), 12, "{body}");
+    assert_eq!(msgs[0]["role"], "system");
+    assert_eq!(msgs[0]["content"], "UI-TEST-SYSTEM: plan for the robot.");
+    assert_eq!(msgs[2]["content"], "Next, please.");
+    let actions = msgs[7]["content"].as_str().unwrap();
+    assert!(actions.contains("\"Node\": \"PickUp\""), "{actions}");
+    let query = msgs[11]["content"].as_str().unwrap();
+    assert!(
+        query.contains("{\"instruction\": throw away the cup}"),
+        "{query}"
+    );
+    assert!(query.contains("\"semantic_map_locations\": {"), "{query}");
+    // A folder that cannot be read says so in the chat.
+    h.state_mut().model_settings_mut().prompts_dir = dir.join("missing").display().to_string();
+    h.state_mut().prompts_changed();
+    assert!(h
+        .state()
+        .chat_entries()
+        .iter()
+        .any(|x| matches!(x, ChatEntry::Error(e) if e.starts_with("The prompts cannot be read"))));
+    let _ = std::fs::remove_dir_all(&dir);
+}

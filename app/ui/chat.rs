@@ -88,6 +88,9 @@ pub struct ModelSettings {
     pub read_aloud: bool,
     /// Most visual checks the model answers in one run (a model that never says yes stops here).
     pub max_model_calls: u64,
+    /// A prompt folder to read instead of the default ones (this project's layout or the paper's
+    /// published one); empty: `BT_BUILDER_PROMPTS`, `./prompts`, else the built-in set.
+    pub prompts_dir: String,
 }
 
 impl Default for ModelSettings {
@@ -101,6 +104,7 @@ impl Default for ModelSettings {
             stream: true,
             read_aloud: false,
             max_model_calls: crate::sim::Limits::default().max_model_calls,
+            prompts_dir: String::new(),
         }
     }
 }
@@ -151,6 +155,14 @@ pub struct ChatState {
     visual: Option<VisualJob>,
     /// Why the last visual check could not be evaluated; the run waits until the user retries.
     pub visual_error: Option<String>,
+    /// Prompt files opened in the page (the browser has no folders): file name -> text, in either
+    /// layout; they replace the prompt folder while set. Memory only.
+    pub prompt_files: Option<std::collections::BTreeMap<String, String>>,
+    prompt_rx: Option<std::sync::mpsc::Receiver<PromptPick>>,
+    /// The settings window changed the prompt source; applied after the window is drawn.
+    prompts_dirty: bool,
+    /// The prompt folder setting as last applied.
+    prompts_applied: String,
     replay: Option<(String, Arc<Provider>)>,
     /// While recording: every successful exchange (requests without credentials), to save for replay.
     record: Option<Arc<Mutex<Recording>>>,
@@ -179,6 +191,10 @@ impl ChatState {
             status: String::new(),
             visual: None,
             visual_error: None,
+            prompt_files: None,
+            prompt_rx: None,
+            prompts_dirty: false,
+            prompts_applied: String::new(),
             replay: None,
             record: None,
             ptt: None,
@@ -278,14 +294,37 @@ fn load_recording(file: &str) -> Result<Recording, String> {
     Recording::from_json_str(&text).map_err(|e| format!("{file}: {e}"))
 }
 
+/// A prompt source picked in the settings window.
+enum PromptPick {
+    /// A folder (native).
+    #[allow(dead_code)]
+    Dir(String),
+    /// Files opened in the page (browser): name -> text.
+    #[allow(dead_code)]
+    Files(std::collections::BTreeMap<String, String>),
+}
+
+/// The prompts the chat uses: files opened in the page, else the folder of the settings, else the
+/// default folders or the built-in set; the scene folder's `prompts/` overrides on top.
 fn prompts_for(app: &BtApp) -> Result<PromptSet, String> {
+    if let Some(files) = &app.chat.prompt_files {
+        let set = PromptSet::from_files(files).map_err(|e| e.to_string())?;
+        #[cfg(not(target_arch = "wasm32"))]
+        if let Some(dir) = app.doc.scene_dir.as_deref() {
+            return set
+                .with_overrides_from(dir.join("prompts"))
+                .map_err(|e| e.to_string());
+        }
+        return Ok(set);
+    }
     #[cfg(not(target_arch = "wasm32"))]
     {
-        crate::planner::load_prompts(None, app.doc.scene_dir.as_deref()).map_err(|e| e.to_string())
+        let dir = app.chat.settings.prompts_dir.trim();
+        let flag = (!dir.is_empty()).then(|| std::path::Path::new(dir));
+        crate::planner::load_prompts(flag, app.doc.scene_dir.as_deref()).map_err(|e| e.to_string())
     }
     #[cfg(target_arch = "wasm32")]
     {
-        let _ = app;
         Ok(PromptSet::builtin())
     }
 }
@@ -403,6 +442,7 @@ impl BtApp {
 
     /// Polls the planning call and the visual check in flight; starts a visual check when the run waits.
     pub fn poll_chat(&mut self, ctx: &egui::Context) {
+        self.poll_prompt_pick();
         self.poll_plan_call(ctx);
         self.poll_visual(ctx);
         self.poll_voice(ctx);
@@ -614,6 +654,49 @@ impl BtApp {
                 }
             }
         }
+    }
+
+    fn poll_prompt_pick(&mut self) {
+        let Some(rx) = &self.chat.prompt_rx else {
+            return;
+        };
+        match rx.try_recv() {
+            Ok(PromptPick::Dir(d)) => {
+                self.chat.prompt_rx = None;
+                self.chat.settings.prompts_dir = d;
+                self.chat.prompt_files = None;
+                self.prompts_changed();
+            }
+            Ok(PromptPick::Files(f)) => {
+                self.chat.prompt_rx = None;
+                self.chat.prompt_files = Some(f);
+                self.prompts_changed();
+            }
+            Err(std::sync::mpsc::TryRecvError::Empty) => {}
+            Err(std::sync::mpsc::TryRecvError::Disconnected) => self.chat.prompt_rx = None,
+        }
+    }
+
+    /// The prompt source changed: the conversation is rebuilt from its data with the new prompts (its
+    /// history stays), and the chat says where each part now comes from, or why the prompts cannot be
+    /// read.
+    pub fn prompts_changed(&mut self) {
+        self.chat.prompts_applied = self.chat.settings.prompts_dir.clone();
+        if let Some(c) = self.chat.conversation.take() {
+            self.chat.restored = Some(c.data().clone());
+        }
+        let line = match prompts_for(self) {
+            Ok(p) => {
+                let list: Vec<String> = p
+                    .origins()
+                    .into_iter()
+                    .map(|(part, origin)| format!("{part}: {origin}"))
+                    .collect();
+                Entry::Info(format!("Prompts in use:\n{}", list.join("\n")))
+            }
+            Err(e) => Entry::Error(format!("The prompts cannot be read: {e}")),
+        };
+        self.chat.entries.push(line);
     }
 
     /// Puts a version's tree into the editor (undoable; the previous tree is kept for the red outlines).
@@ -1088,6 +1171,79 @@ impl BtApp {
                     ui.add(egui::DragValue::new(&mut s.max_model_calls).range(1..=10_000));
                 });
                 ui.separator();
+                ui.horizontal(|ui| {
+                    ui.label("Prompts");
+                    #[cfg(not(target_arch = "wasm32"))]
+                    {
+                        let edit = ui.add(
+                            egui::TextEdit::singleline(&mut s.prompts_dir)
+                                .hint_text("folder; empty: ./prompts or built in"),
+                        );
+                        if edit.lost_focus() && s.prompts_dir != self.chat.prompts_applied {
+                            self.chat.prompts_dirty = true;
+                        }
+                        if ui
+                            .add_enabled(self.chat.prompt_rx.is_none(), egui::Button::new("Choose…"))
+                            .on_hover_text(
+                                "A prompt folder: this project's (role.txt, ...) or the paper's published \
+                                 one (role_prompt.txt, ...), unchanged",
+                            )
+                            .clicked()
+                        {
+                            let (tx, rx) = std::sync::mpsc::channel();
+                            std::thread::spawn(move || {
+                                if let Some(d) = rfd::FileDialog::new().pick_folder() {
+                                    let _ = tx.send(PromptPick::Dir(d.display().to_string()));
+                                }
+                            });
+                            self.chat.prompt_rx = Some(rx);
+                        }
+                    }
+                    #[cfg(target_arch = "wasm32")]
+                    {
+                        ui.label(match &self.chat.prompt_files {
+                            Some(f) => format!("{} file(s) opened", f.len()),
+                            None => "built in".to_string(),
+                        });
+                        if ui
+                            .add_enabled(
+                                self.chat.prompt_rx.is_none(),
+                                egui::Button::new("Open prompt files…"),
+                            )
+                            .on_hover_text(
+                                "Every file of a prompt folder: this project's (role.txt, ...) or the \
+                                 paper's published one (role_prompt.txt, ...), unchanged",
+                            )
+                            .clicked()
+                        {
+                            let (tx, rx) = std::sync::mpsc::channel();
+                            let ctx = ui.ctx().clone();
+                            wasm_bindgen_futures::spawn_local(async move {
+                                let picked = rfd::AsyncFileDialog::new()
+                                    .set_title("Open the prompt files")
+                                    .add_filter("prompt files", &["txt"])
+                                    .pick_files()
+                                    .await;
+                                if let Some(handles) = picked {
+                                    let mut files = std::collections::BTreeMap::new();
+                                    for h in handles {
+                                        let text = String::from_utf8_lossy(&h.read().await)
+                                            .replace("\r\n", "\n");
+                                        files.insert(h.file_name(), text);
+                                    }
+                                    let _ = tx.send(PromptPick::Files(files));
+                                    ctx.request_repaint();
+                                }
+                            });
+                            self.chat.prompt_rx = Some(rx);
+                        }
+                    }
+                    if self.chat.prompt_files.is_some() && ui.small_button("Use built in").clicked() {
+                        self.chat.prompt_files = None;
+                        self.chat.prompts_dirty = true;
+                    }
+                });
+                ui.separator();
                 let mut on = self.chat.record.is_some();
                 if ui
                     .checkbox(&mut on, "Record requests and replies (never the key) for replay")
@@ -1122,7 +1278,15 @@ impl BtApp {
         if !open {
             self.chat.show_settings = false;
         }
+        if prompts_changed_now(&mut self.chat) {
+            self.prompts_changed();
+        }
     }
+}
+
+/// Whether the settings window changed the prompt source this frame (then forgets it).
+fn prompts_changed_now(chat: &mut ChatState) -> bool {
+    std::mem::take(&mut chat.prompts_dirty)
 }
 
 /// Decodes a PNG into width, height and RGBA8 pixels.
