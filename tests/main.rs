@@ -3,6 +3,7 @@
 mod actions;
 mod btcpp;
 mod check_images;
+mod claims;
 mod cli;
 mod conformance;
 mod crash;

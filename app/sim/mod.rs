@@ -4,6 +4,7 @@
 //! Deterministic: a fixed physics step, a fixed tick, seeded randomness and insertion-ordered bodies give
 //! the same trace and final poses on every run.
 
+pub mod claims;
 mod experiment;
 mod perception;
 mod run;
@@ -17,7 +18,8 @@ pub use experiment::{
     run_trial, run_trial_with, table, totals, Check, Criterion, Experiment, TrialResult,
 };
 pub use perception::{
-    Deferred, GroundTruth, Judgement, Misjudging, PendingQuestion, Perception, Question, Scripted,
+    places_of, Deferred, GroundTruth, Judgement, Misjudging, PendingQuestion, Perception,
+    PerceptionSpec, Question, Scripted, PERCEPTION_SEED, PERSON,
 };
 pub use run::{
     Deed, Evidence, Limit, Limits, Outcome, Setup, SimEvent, SimNote, SimRun, VisualRecord, CAFE_BOT_SKILLS,

@@ -1,20 +1,28 @@
 //! Visual conditions: the interface `VisualCheck` and `GoalCheck` call with their free-form text, and the
 //! evaluators behind it.
 //!
-//! - [`GroundTruth`] answers from the simulator's state for the phrasings the shipped scenarios use and
-//!   says "cannot judge" for anything else (the node then fails with that reason).
+//! - [`GroundTruth`] reads the text as a claim about the simulated world ([`super::claims`]) and answers
+//!   from the world's state with the facts it used; text outside the claim grammar cannot be judged (the
+//!   node then fails with a reason that says what was understood).
 //! - [`Scripted`] answers from a file, for tests.
-//! - [`Misjudging`] wraps ground truth with the paper's failure: an empty but stained cup is judged to
-//!   contain liquid with a given probability.
+//! - [`Misjudging`] wraps ground truth with the paper's failure: the stain of an empty cup is taken for
+//!   liquid with a given probability, in every claim about its liquid or emptiness.
+//! - [`PerceptionSpec`] is the one place where a perception named by the user (`truth`, `misjudge:0.2`,
+//!   `scripted:FILE`, `vlm`, `ask`) becomes an evaluator.
 //!
 //! - [`Deferred`] answers nothing itself: it keeps the question with what the head camera saw and waits
 //!   for the caller (a VLM evaluator running asynchronously) to answer. The run freezes meanwhile, so the
 //!   time a model takes never changes the trace.
 
-use super::world::{AssetKind, World};
+mod spec;
+
+pub use spec::{PerceptionSpec, PERCEPTION_SEED, PERSON};
+
+use super::claims::{self, Claim, Place, Verdict};
+use super::world::World;
 use crate::exec::SplitMix64;
 use crate::render::{Camera, RenderScene};
-use nalgebra::Point3;
+use crate::scene::Environment;
 
 /// A yes/no question about what the robot's camera sees.
 #[derive(Debug, Clone, PartialEq)]
@@ -138,327 +146,77 @@ impl Perception for Deferred {
     }
 }
 
-/// What a question is about, once its words are understood.
-#[derive(Debug, Clone, PartialEq)]
-enum Claim {
-    /// `the cup contains liquid` (negated: `the cup is empty`); `liquid` is the kind named
-    /// (`the cup contains coffee`), if any.
-    Liquid {
-        object_type: String,
-        negated: bool,
-        liquid: Option<String>,
-    },
-    /// `the cup on the table contains coffee` (negated: `the cup on the table is empty`): an object of the
-    /// type on or in the asset holds liquid (of the kind named, if any).
-    LiquidAt {
-        object_type: String,
-        asset: String,
-        negated: bool,
-        liquid: Option<String>,
-    },
-    /// `there are no cups on the table` (negated: `there are cups on the table`).
-    NoneOn { object_type: String, asset: String },
-    /// `the cup is in the trash can` / `the cookies are on the tray`.
-    At { object_type: String, asset: String },
-    /// `the table is clean`.
-    Clean { asset: String },
-    /// `the oven is open` / `closed`.
-    Open { asset: String, open: bool },
+/// Answers from the simulator's state: the question is read as a claim ([`super::claims`]) and checked
+/// against the world, every answer with the facts it rests on. Text outside the claim grammar cannot be
+/// judged, and the reason says which words were understood.
+///
+/// Built with [`GroundTruth::for_scene`] it also knows the scene's locations ("the robot is at
+/// table_area"); the plain value `GroundTruth` knows the world only (assets, objects, the robot).
+#[derive(Debug, Clone, Default)]
+pub struct GroundTruth {
+    places: Vec<Place>,
 }
 
-fn normalise(text: &str) -> Vec<String> {
-    text.to_lowercase()
-        .replace(['.', ',', '!', '?', '"', '\''], " ")
-        .split_whitespace()
-        .map(str::to_string)
+/// The ground-truth evaluator without the scene's locations, usable as a plain value (`Box::new(GroundTruth)`)
+/// as it was before it learned about locations.
+#[allow(non_upper_case_globals)]
+pub const GroundTruth: GroundTruth = GroundTruth { places: Vec::new() };
+
+/// The locations of a scene, for claims about where the robot is.
+pub fn places_of(env: &Environment) -> Vec<Place> {
+    env.location_names()
+        .into_iter()
+        .filter_map(|name| {
+            let l = env.location(name)?;
+            Some(Place {
+                name: name.to_string(),
+                position: l.position?,
+                assets: env
+                    .assets_at(name)
+                    .into_iter()
+                    .map(str::to_string)
+                    .collect(),
+            })
+        })
         .collect()
 }
 
-/// Finds a scene name (possibly with underscores, possibly plural) in the words.
-fn find_name<'a>(words: &[String], names: &'a [String]) -> Option<(usize, &'a String)> {
-    for (i, _) in words.iter().enumerate() {
-        for n in names {
-            let parts: Vec<&str> = n.split('_').collect();
-            if i + parts.len() > words.len() {
-                continue;
-            }
-            let ok = parts.iter().enumerate().all(|(k, p)| {
-                let w = words[i + k].as_str();
-                w == *p || (k == parts.len() - 1 && (w == format!("{p}s") || w == format!("{p}es")))
-            });
-            if ok {
-                return Some((i, n));
-            }
-        }
-    }
-    None
-}
-
-fn parse_claim(text: &str, types: &[String], assets: &[String]) -> Option<Claim> {
-    let words = normalise(text);
-    let joined = format!(" {} ", words.join(" "));
-    let has = |p: &str| joined.contains(&format!(" {p} "));
-    let object = find_name(&words, types);
-    let asset = find_name(&words, assets);
-    let negation = has("no") || has("not") || has("none") || has("nothing") || has("without");
-    if let Some((_, a)) = asset {
-        if has("clean")
-            || has("wiped")
-            || (has("no") && (has("dirt") || has("stains") || has("crumbs")))
-        {
-            return Some(Claim::Clean { asset: a.clone() });
-        }
-        if object.is_none() && (has("open") || has("opened")) {
-            return Some(Claim::Open {
-                asset: a.clone(),
-                open: !negation,
-            });
-        }
-        if object.is_none() && has("closed") {
-            return Some(Claim::Open {
-                asset: a.clone(),
-                open: negation,
-            });
-        }
-    }
-    if let Some((_, t)) = object {
-        let liquid_words = [
-            "liquid", "coffee", "drink", "water", "tea", "juice", "full", "filled",
-        ];
-        let kind = LIQUID_KINDS.iter().find(|k| has(k)).map(|k| k.to_string());
-        let about_liquid = liquid_words.iter().any(|w| has(w));
-        if about_liquid && asset.is_none() {
-            return Some(Claim::Liquid {
-                object_type: t.clone(),
-                negated: negation,
-                liquid: kind,
-            });
-        }
-        if has("empty") && asset.is_none() {
-            return Some(Claim::Liquid {
-                object_type: t.clone(),
-                negated: true,
-                liquid: None,
-            });
-        }
-        let placed = has("on") || has("in") || has("inside");
-        if let Some((_, a)) = asset.filter(|_| placed && !negation) {
-            // Both where the object is and what it holds: neither part may be dropped.
-            if about_liquid || has("empty") {
-                return Some(Claim::LiquidAt {
-                    object_type: t.clone(),
-                    asset: a.clone(),
-                    negated: !about_liquid,
-                    liquid: kind.filter(|_| about_liquid),
-                });
-            }
-        }
-        if let Some((_, a)) = asset {
-            if negation || has("cleared") || has("removed") || has("gone") {
-                return Some(Claim::NoneOn {
-                    object_type: t.clone(),
-                    asset: a.clone(),
-                });
-            }
-            if has("on") || has("in") || has("inside") || has("under") {
-                return Some(Claim::At {
-                    object_type: t.clone(),
-                    asset: a.clone(),
-                });
-            }
-        }
-    }
-    None
-}
-
-/// Liquids a question may name; a named one must be the liquid the object holds.
-const LIQUID_KINDS: [&str; 4] = ["coffee", "tea", "water", "juice"];
-
-/// Whether object `i` holds liquid (of kind `liquid` when one is named), and what it holds, for reasons.
-fn holds_liquid(world: &World, i: usize, liquid: Option<&str>) -> (bool, String) {
-    let o = &world.objects[i];
-    let full = o.liquid > 1e-4;
-    let what = if full {
-        format!(
-            "{} holds {:.0} ml of {}",
-            o.name,
-            o.liquid * 1000.0,
-            o.liquid_kind
-        )
-    } else if o.stained {
-        format!("{} is empty (stained)", o.name)
+/// A judgement with its reason: the evidence, then how the claim was read.
+fn to_judgement(claim: &Claim, verdict: &Verdict, prefix: &str) -> Judgement {
+    let reason = format!("{prefix}{} (read as: {claim})", verdict.evidence.join("; "));
+    if verdict.yes {
+        Judgement::Yes(reason)
     } else {
-        format!("{} is empty", o.name)
-    };
-    (full && liquid.is_none_or(|k| o.liquid_kind == k), what)
+        Judgement::No(reason)
+    }
 }
-
-/// Answers from the simulator's state, for the phrasings the shipped scenarios use.
-#[derive(Debug, Clone, Default)]
-pub struct GroundTruth;
-
-/// Farthest an asset may be from the camera and still be judged, metres.
-const VIEW_RANGE: f64 = 3.0;
 
 impl GroundTruth {
-    fn types(world: &World) -> Vec<String> {
-        let mut t: Vec<String> = world.objects.iter().map(|o| o.type_name.clone()).collect();
-        t.extend(world.objects.iter().map(|o| o.name.clone()));
-        t.sort_by_key(|s| std::cmp::Reverse(s.len()));
-        t.dedup();
-        t
+    /// A ground-truth evaluator that knows the scene's locations.
+    pub fn for_scene(env: &Environment) -> GroundTruth {
+        GroundTruth {
+            places: places_of(env),
+        }
     }
 
-    fn assets(world: &World) -> Vec<String> {
-        let mut a: Vec<String> = world.assets.iter().map(|a| a.name.clone()).collect();
-        a.sort_by_key(|s| std::cmp::Reverse(s.len()));
-        a
-    }
-
-    fn in_view(world: &World, p: &Point3<f64>) -> bool {
-        let cam = world.camera_pose();
-        let local = cam.inverse() * p;
-        let dist = local.coords.norm();
-        // The camera looks along +X: a 90-degree horizontal and 70-degree vertical field of view.
-        dist <= VIEW_RANGE
-            && local.x > 0.05
-            && (local.y / local.x).abs() <= 1.0
-            && (local.z / local.x).abs() <= 0.7
-    }
-
-    /// Judges with the world's true state; used by [`Misjudging`] too.
+    /// Judges with the world's true state, without the scene's locations; used by callers that hold only
+    /// a world.
     pub fn truth(q: &Question, world: &World) -> Judgement {
-        let Some(claim) = parse_claim(&q.text, &Self::types(world), &Self::assets(world)) else {
-            return Judgement::CannotJudge(format!(
-                "cannot judge \"{}\": the ground-truth evaluator understands liquid in an object (held, in focus, or on or in an asset), objects on or in an asset, clean assets and open/closed assets",
-                q.text
-            ));
+        GroundTruth::default().judge_world(q, world)
+    }
+
+    /// Judges `q` with the world's true state.
+    pub fn judge_world(&self, q: &Question, world: &World) -> Judgement {
+        let claim = match claims::understand(&q.text, world, &self.places) {
+            Ok(c) => c,
+            Err(why) => return Judgement::CannotJudge(why),
         };
-        let matches_type =
-            |i: usize, t: &str| world.objects[i].type_name == t || world.objects[i].name == t;
-        match claim {
-            Claim::Liquid {
-                object_type,
-                negated,
-                liquid,
-            } => {
-                let subject = q
-                    .focus
-                    .filter(|&i| matches_type(i, &object_type))
-                    .or_else(|| {
-                        world
-                            .held
-                            .map(|h| h.object)
-                            .filter(|&i| matches_type(i, &object_type))
-                    });
-                let Some(i) = subject else {
-                    return Judgement::CannotJudge(format!(
-                        "no {object_type} in hand or in focus to look at"
-                    ));
-                };
-                let (full, what) = holds_liquid(world, i, liquid.as_deref());
-                if full != negated {
-                    Judgement::Yes(what)
-                } else {
-                    Judgement::No(what)
-                }
-            }
-            Claim::LiquidAt {
-                object_type,
-                asset,
-                negated,
-                liquid,
-            } => {
-                let Some(a) = world.asset(&asset) else {
-                    return Judgement::CannotJudge(format!("there is no {asset} in the scene"));
-                };
-                let there: Vec<usize> = (0..world.objects.len())
-                    .filter(|&i| {
-                        matches_type(i, &object_type)
-                            && match a.kind {
-                                AssetKind::Container => world.is_inside(i, a),
-                                AssetKind::Surface => world.is_on(i, a),
-                            }
-                    })
-                    .collect();
-                if there.is_empty() {
-                    return Judgement::No(format!("no {object_type} at the {asset}"));
-                }
-                let seen: Vec<(bool, String)> = there
-                    .iter()
-                    .map(|&i| holds_liquid(world, i, liquid.as_deref()))
-                    .collect();
-                let why = format!(
-                    "{} at the {asset}",
-                    seen.iter()
-                        .map(|(_, w)| w.as_str())
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                );
-                if seen.iter().any(|(full, _)| *full != negated) {
-                    Judgement::Yes(why)
-                } else {
-                    Judgement::No(why)
-                }
-            }
-            Claim::NoneOn { object_type, asset } | Claim::At { object_type, asset }
-                if world.asset(&asset).is_none() =>
-            {
-                let _ = object_type;
-                Judgement::CannotJudge(format!("there is no {asset} in the scene"))
-            }
-            Claim::NoneOn { object_type, asset } => {
-                let a = world.asset(&asset).expect("checked");
-                if !Self::in_view(world, &a.top_center()) {
-                    return Judgement::CannotJudge(format!("the {asset} is not in view from here"));
-                }
-                let on: Vec<&str> = (0..world.objects.len())
-                    .filter(|&i| {
-                        matches_type(i, &object_type)
-                            && (world.is_on(i, a) || world.is_inside(i, a))
-                    })
-                    .map(|i| world.objects[i].name.as_str())
-                    .collect();
-                if on.is_empty() {
-                    Judgement::Yes(format!("no {object_type} on the {asset}"))
-                } else {
-                    Judgement::No(format!("{} still on the {asset}", on.join(", ")))
-                }
-            }
-            Claim::At { object_type, asset } => {
-                let a = world.asset(&asset).expect("checked");
-                let there: Vec<&str> = (0..world.objects.len())
-                    .filter(|&i| {
-                        matches_type(i, &object_type)
-                            && match a.kind {
-                                AssetKind::Container => world.is_inside(i, a),
-                                AssetKind::Surface => world.is_on(i, a),
-                            }
-                    })
-                    .map(|i| world.objects[i].name.as_str())
-                    .collect();
-                if there.is_empty() {
-                    Judgement::No(format!("no {object_type} at the {asset}"))
-                } else {
-                    Judgement::Yes(format!("{} at the {asset}", there.join(", ")))
-                }
-            }
-            Claim::Clean { asset } => match world.asset(&asset) {
-                None => Judgement::CannotJudge(format!("there is no {asset} in the scene")),
-                Some(a) if a.dirt < 0.05 => Judgement::Yes(format!("the {asset} is clean")),
-                Some(a) => Judgement::No(format!("the {asset} is {:.0}% dirty", a.dirt * 100.0)),
-            },
-            Claim::Open { asset, open } => match world.asset(&asset) {
-                None => Judgement::CannotJudge(format!("there is no {asset} in the scene")),
-                Some(a) if a.open == open => Judgement::Yes(format!(
-                    "the {asset} is {}",
-                    if a.open { "open" } else { "closed" }
-                )),
-                Some(a) => Judgement::No(format!(
-                    "the {asset} is {}",
-                    if a.open { "open" } else { "closed" }
-                )),
-            },
+        match claims::judge(&claim, world, q.focus, &self.places, &[]) {
+            Ok(j) => to_judgement(&claim, &j.verdict, ""),
+            Err(why) => Judgement::CannotJudge(format!(
+                "cannot judge \"{}\" (read as: {claim}): {why}",
+                q.text.trim()
+            )),
         }
     }
 }
@@ -469,25 +227,36 @@ impl Perception for GroundTruth {
     }
 
     fn judge(&mut self, q: &Question, world: &World) -> Judgement {
-        Self::truth(q, world)
+        self.judge_world(q, world)
     }
 }
 
-/// Ground truth with the paper's failure mode: an empty but stained object asked about liquid is judged to
-/// contain liquid with probability `rate`, from a seeded random source.
+/// Ground truth with the paper's failure mode: when a claim looks at the liquid or emptiness of an object
+/// that is empty but stained, in whatever phrasing and negated or not, the stain is taken for liquid with
+/// probability `rate`, from a seeded random source (one draw per such question).
 #[derive(Debug, Clone)]
 pub struct Misjudging {
     /// Probability of the misjudgement, 0 to 1.
     pub rate: f64,
     rng: SplitMix64,
+    truth: GroundTruth,
 }
 
 impl Misjudging {
-    /// A misjudging evaluator with its own seed.
+    /// A misjudging evaluator with its own seed (without the scene's locations).
     pub fn new(rate: f64, seed: u64) -> Self {
         Misjudging {
             rate,
             rng: SplitMix64::new(seed),
+            truth: GroundTruth::default(),
+        }
+    }
+
+    /// A misjudging evaluator that knows the scene's locations.
+    pub fn for_scene(rate: f64, seed: u64, env: &Environment) -> Self {
+        Misjudging {
+            truth: GroundTruth::for_scene(env),
+            ..Misjudging::new(rate, seed)
         }
     }
 }
@@ -498,31 +267,39 @@ impl Perception for Misjudging {
     }
 
     fn judge(&mut self, q: &Question, world: &World) -> Judgement {
-        let truth = GroundTruth::truth(q, world);
-        let types = GroundTruth::types(world);
-        let about_liquid = matches!(
-            parse_claim(&q.text, &types, &GroundTruth::assets(world)),
-            Some(Claim::Liquid { .. })
-        );
-        let subject = q.focus.or(world.held.map(|h| h.object));
-        let stained_empty =
-            subject.is_some_and(|i| world.objects[i].stained && world.objects[i].liquid <= 1e-4);
-        if !about_liquid || !stained_empty {
-            return truth;
+        let places = &self.truth.places;
+        let claim = match claims::understand(&q.text, world, places) {
+            Ok(c) => c,
+            Err(_) => return self.truth.judge_world(q, world),
+        };
+        let Ok(truth) = claims::judge(&claim, world, q.focus, places, &[]) else {
+            return self.truth.judge_world(q, world);
+        };
+        let stained_empty: Vec<usize> = truth
+            .examined
+            .iter()
+            .copied()
+            .filter(|&i| world.objects[i].stained && world.objects[i].liquid <= 1e-4)
+            .collect();
+        if stained_empty.is_empty() {
+            return to_judgement(&claim, &truth.verdict, "");
         }
-        let roll = self.rng.next_f64();
-        if roll >= self.rate {
-            return truth;
+        if self.rng.next_f64() >= self.rate {
+            return to_judgement(&claim, &truth.verdict, "");
         }
-        let name = &world.objects[subject.expect("checked")].name;
-        match truth {
-            Judgement::Yes(_) => {
-                Judgement::No(format!("misjudged: the stain on {name} looked like liquid"))
+        match claims::judge(&claim, world, q.focus, places, &stained_empty) {
+            Ok(seen) => {
+                let names: Vec<&str> = stained_empty
+                    .iter()
+                    .map(|&i| world.objects[i].name.as_str())
+                    .collect();
+                let prefix = format!(
+                    "misjudged: the stain on {} looked like liquid; ",
+                    names.join(" and ")
+                );
+                to_judgement(&claim, &seen.verdict, &prefix)
             }
-            Judgement::No(_) => {
-                Judgement::Yes(format!("misjudged: the stain on {name} looked like liquid"))
-            }
-            other => other,
+            Err(_) => to_judgement(&claim, &truth.verdict, ""),
         }
     }
 }
@@ -531,7 +308,7 @@ impl Perception for Misjudging {
 ///
 /// File form (JSON): `{"the cup contains liquid": [true, false], "there are no cups on the table": [false, true]}`.
 /// A question the script does not name cannot be judged.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct Scripted {
     answers: Vec<(String, Vec<bool>, usize)>,
 }
