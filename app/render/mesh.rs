@@ -229,7 +229,7 @@ fn cube(m: &mut MeshData) {
 fn cup(m: &mut MeshData) {
     let inner = 1.0 - CUP_WALL_FRACTION;
     let floor = -0.5 + CUP_BOTTOM_FRACTION;
-    let (ao_top, ao_bottom) = (0.75, 0.38);
+    let (ao_top, ao_bottom) = (0.8, 0.55);
     m.push_band(
         Ring::side(1.0, -0.5, 1.0, 1.0),
         Ring::side(1.0, 0.5, 1.0, 1.0),
@@ -242,7 +242,7 @@ fn cup(m: &mut MeshData) {
         Ring::side(inner, 0.5, -1.0, ao_top),
         Ring::side(inner, floor, -1.0, ao_bottom),
     );
-    m.push_disc(inner, floor, true, 0.45, ao_bottom);
+    m.push_disc(inner, floor, true, 0.62, ao_bottom);
     m.push_disc(1.0, -0.5, false, 1.0, 1.0);
 }
 

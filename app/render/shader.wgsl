@@ -184,7 +184,7 @@ fn stain_coverage(q: vec2<f32>) -> f32 {
     let edge = 0.86 + 0.07 * (wobble - 0.5);
     let ring = smoothstep(edge - 0.16, edge - 0.02, r) * (1.0 - smoothstep(edge, edge + 0.05, r));
     let n = 0.6 * value_noise(q * 3.2 + vec2<f32>(11.0, 5.0)) + 0.4 * value_noise(q * 7.5 + vec2<f32>(2.0, 19.0));
-    let film = smoothstep(0.5, 0.66, n) * (1.0 - smoothstep(edge - 0.1, edge, r));
+    let film = smoothstep(0.42, 0.58, n) * (1.0 - smoothstep(edge - 0.1, edge, r));
     return clamp(max(ring * (0.7 + 0.3 * wobble), 0.85 * film), 0.0, 1.0);
 }
 
