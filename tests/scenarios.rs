@@ -185,8 +185,8 @@ fn coffee_goal_check_wants_coffee_in_the_cup_not_just_a_cup_on_the_table() {
     assert_eq!(r.met, [true, false, false, true], "{r:?}");
     let trace = r.trace.unwrap();
     assert!(
-        trace.contains("cup_1 is empty at the table"),
-        "the reason says why"
+        trace.contains("cup_1 is on the table; cup_1 is empty"),
+        "the reason says why (where the cup is, and that it is empty)"
     );
 }
 
