@@ -94,8 +94,11 @@ pub enum Command {
         /// Seed of the first trial; trial k uses seed + k - 1.
         #[arg(long, default_value_t = 1)]
         seed: u64,
-        /// Visual checks: `truth` (simulator ground truth), `scripted:FILE` (answers from a JSON file) or
-        /// `vlm` (the head-camera image and the node's text go to the model; see --provider).
+        /// Visual checks: `truth` (simulator ground truth: the text is read as a claim about the world),
+        /// `misjudge:P` (truth that takes a stained empty cup for full with probability P),
+        /// `scripted:FILE` (answers from a JSON file), `vlm` (the head-camera image and the node's text go
+        /// to the model; see --provider) or `ask` (you answer each check with y/n on the terminal; the
+        /// head camera's view is saved as a PNG beside the question).
         #[arg(long, default_value = "truth")]
         perception: String,
         /// With `--perception vlm`: `openai` (OPENAI_BASE_URL, OPENAI_API_KEY, BT_BUILDER_MODEL) or

@@ -1,13 +1,16 @@
 //! `bt-builder run`: trials of a tree in the simulated scene, judged on the scene's criteria, in parallel.
 
 use super::{load, EXIT_FINDINGS, EXIT_OK, EXIT_UNREADABLE};
+use crate::render::{encode_png, OffscreenRenderer};
 use crate::scene::{Scene, Severity};
 use crate::sim::{
-    run_trial_with, table, totals, Deferred, Experiment, GroundTruth, Misjudging, Perception,
-    Scripted, Setup, SimRun, TrialResult,
+    run_trial_with, table, totals, Experiment, Perception, PerceptionSpec, Setup, SimRun,
+    TrialResult,
 };
+use crate::sim::{Evidence, Judgement, PendingQuestion, PERSON};
 use crate::verify::verify;
 use crate::vision::VlmEvaluator;
+use std::io::BufRead;
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -23,7 +26,7 @@ pub struct RunArgs {
     pub trials: usize,
     /// Seed of the first trial; trial k uses seed + k - 1.
     pub seed: u64,
-    /// `truth`, `scripted:FILE` or `vlm`.
+    /// `truth`, `misjudge:P`, `scripted:FILE`, `vlm` or `ask` (see [`PerceptionSpec::parse`]).
     pub perception: String,
     /// With `vlm`: `openai` or `replay:FILE` (default: openai when the environment names a server).
     pub provider: Option<String>,
@@ -49,10 +52,11 @@ pub struct RunArgs {
     pub jobs: usize,
 }
 
-enum PerceptionChoice {
-    Truth,
-    Scripted(String),
+/// What answers from outside need besides the evaluator: the model and its prompts for `vlm`.
+enum Outside {
+    None,
     Vlm(super::provider::Chosen, crate::planner::PromptSet),
+    Ask,
 }
 
 /// Loads a scene with its robot: the built-in cafe_bot, or the robot folder given.
@@ -96,54 +100,39 @@ pub fn run(a: &RunArgs) -> i32 {
             return EXIT_UNREADABLE;
         }
     };
-    let choice = if a.perception == "truth" {
-        PerceptionChoice::Truth
-    } else if let Some(file) = a.perception.strip_prefix("scripted:") {
-        match std::fs::read_to_string(file) {
-            Ok(t) => match Scripted::from_json_str(&t) {
-                Ok(_) => PerceptionChoice::Scripted(t),
+    let spec = match PerceptionSpec::parse(&a.perception).and_then(|s| s.with_misjudge(a.misjudge))
+    {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("{e}");
+            return EXIT_UNREADABLE;
+        }
+    };
+    let (spec, outside) = match spec {
+        PerceptionSpec::Vlm(_) => {
+            let chosen = match super::provider::choose(a.provider.as_deref(), a.record.as_deref()) {
+                Ok(c) => c,
                 Err(e) => {
-                    eprintln!("{file}: {e}");
+                    eprintln!("{e}");
                     return EXIT_UNREADABLE;
                 }
-            },
-            Err(e) => {
-                eprintln!("{file}: cannot read: {e}");
-                return EXIT_UNREADABLE;
+            };
+            match crate::planner::load_prompts(a.prompts.as_deref(), Some(&a.scene)) {
+                Ok(p) => (
+                    PerceptionSpec::Vlm(Some(chosen.model.clone())),
+                    Outside::Vlm(chosen, p),
+                ),
+                Err(e) => {
+                    eprintln!("{e}");
+                    return EXIT_UNREADABLE;
+                }
             }
         }
-    } else if a.perception == "vlm" {
-        let chosen = match super::provider::choose(a.provider.as_deref(), a.record.as_deref()) {
-            Ok(c) => c,
-            Err(e) => {
-                eprintln!("{e}");
-                return EXIT_UNREADABLE;
-            }
-        };
-        match crate::planner::load_prompts(a.prompts.as_deref(), Some(&a.scene)) {
-            Ok(p) => PerceptionChoice::Vlm(chosen, p),
-            Err(e) => {
-                eprintln!("{e}");
-                return EXIT_UNREADABLE;
-            }
-        }
-    } else {
-        eprintln!(
-            "unknown perception '{}': use truth, scripted:FILE or vlm",
-            a.perception
-        );
-        return EXIT_UNREADABLE;
+        PerceptionSpec::Ask => (PerceptionSpec::Ask, Outside::Ask),
+        other => (other, Outside::None),
     };
-    if a.provider.is_some() && !matches!(choice, PerceptionChoice::Vlm(..)) {
+    if a.provider.is_some() && !matches!(outside, Outside::Vlm(..)) {
         eprintln!("--provider applies to --perception vlm only");
-        return EXIT_UNREADABLE;
-    }
-    if !(0.0..=1.0).contains(&a.misjudge) {
-        eprintln!("--misjudge must be a probability between 0 and 1");
-        return EXIT_UNREADABLE;
-    }
-    if a.misjudge > 0.0 && !matches!(choice, PerceptionChoice::Truth) {
-        eprintln!("--misjudge applies to the ground-truth perception only");
         return EXIT_UNREADABLE;
     }
     let findings = verify(&loaded.tree, &scene.actions, &scene.environment);
@@ -152,7 +141,10 @@ pub fn run(a: &RunArgs) -> i32 {
         eprintln!("{}:{f}", a.tree.display());
     }
     let trials = a.trials.max(1);
-    let jobs = if a.jobs == 0 {
+    // One person answers one question at a time.
+    let jobs = if matches!(outside, Outside::Ask) {
+        1
+    } else if a.jobs == 0 {
         std::thread::available_parallelism()
             .map(|n| n.get())
             .unwrap_or(1)
@@ -165,40 +157,43 @@ pub fn run(a: &RunArgs) -> i32 {
     let results: Mutex<Vec<Result<TrialResult, String>>> = Mutex::new(Vec::new());
     let progress = std::io::stderr().is_terminal() && !a.json;
     let keep_trace = a.trace.is_some();
+    let person_gone = std::sync::atomic::AtomicBool::new(false);
     std::thread::scope(|s| {
         for _ in 0..jobs {
             s.spawn(|| {
                 // One renderer per worker thread, opened on its first visual check.
                 let mut evaluator: Option<VlmEvaluator> = None;
+                // The head-camera image for a person answering in the terminal, opened on first use.
+                let mut ask_renderer: Option<Result<OffscreenRenderer, String>> = None;
                 loop {
                     let k = next.fetch_add(1, Ordering::SeqCst);
-                    if k >= trials {
+                    if k >= trials || person_gone.load(Ordering::SeqCst) {
                         break;
                     }
                     let seed = a.seed.wrapping_add(k as u64);
-                    let perception: Box<dyn Perception> = match &choice {
-                        PerceptionChoice::Truth if a.misjudge > 0.0 => {
-                            Box::new(Misjudging::new(a.misjudge, seed ^ 0x5eed_cafe))
-                        }
-                        PerceptionChoice::Truth => Box::new(GroundTruth),
-                        PerceptionChoice::Scripted(t) => {
-                            Box::new(Scripted::from_json_str(t).expect("checked above"))
-                        }
-                        PerceptionChoice::Vlm(c, _) => {
-                            Box::new(Deferred::new(format!("vlm:{}", c.model)))
-                        }
-                    };
+                    let perception: Box<dyn Perception> = spec.build(&setup.env, seed);
                     let mut answer = |run: &mut SimRun| -> Result<bool, String> {
-                        let PerceptionChoice::Vlm(c, prompts) = &choice else {
-                            return Ok(false);
-                        };
-                        if evaluator.is_none() {
-                            evaluator =
-                                Some(VlmEvaluator::new(c.provider.clone(), prompts.clone())?);
-                        }
-                        match evaluator.as_mut() {
-                            Some(e) => e.answer(run),
-                            None => Ok(false),
+                        match &outside {
+                            Outside::None => Ok(false),
+                            Outside::Ask => {
+                                let r = answer_in_terminal(run, &mut ask_renderer);
+                                if r.is_err() {
+                                    person_gone.store(true, Ordering::SeqCst);
+                                }
+                                r
+                            }
+                            Outside::Vlm(c, prompts) => {
+                                if evaluator.is_none() {
+                                    evaluator = Some(VlmEvaluator::new(
+                                        c.provider.clone(),
+                                        prompts.clone(),
+                                    )?);
+                                }
+                                match evaluator.as_mut() {
+                                    Some(e) => e.answer(run),
+                                    None => Ok(false),
+                                }
+                            }
                         }
                     };
                     let r = run_trial_with(
@@ -232,7 +227,7 @@ pub fn run(a: &RunArgs) -> i32 {
             });
         }
     });
-    if let PerceptionChoice::Vlm(c, _) = &choice {
+    if let Outside::Vlm(c, _) = &outside {
         match c.save_recording() {
             Ok(Some(m)) => eprintln!("{m}"),
             Ok(None) => {}
@@ -243,6 +238,16 @@ pub fn run(a: &RunArgs) -> i32 {
         eprintln!();
     }
     let mut results = results.into_inner().expect("no poisoned lock");
+    if person_gone.load(Ordering::SeqCst) {
+        // The person stopped answering (standard input closed or unreadable): say so and stop.
+        let why = results
+            .iter()
+            .filter_map(|r| r.as_ref().ok().and_then(|t| t.note.clone()))
+            .find(|n| n.contains(NO_ANSWER))
+            .unwrap_or_else(|| NO_ANSWER.to_string());
+        eprintln!("--perception ask: {why}");
+        return EXIT_UNREADABLE;
+    }
     let mut ok = Vec::new();
     for r in results.drain(..) {
         match r {
@@ -293,5 +298,96 @@ pub fn run(a: &RunArgs) -> i32 {
         EXIT_OK
     } else {
         EXIT_FINDINGS
+    }
+}
+
+/// The start of the error when the person answering in the terminal is gone (standard input closed).
+pub const NO_ANSWER: &str = "standard input closed before the visual check was answered";
+
+/// Asks the person at the terminal the visual check `run` waits on: the question on standard error, the
+/// head camera's view saved as a PNG beside it, y/n from standard input. `Err` when standard input is
+/// closed or unreadable, so a run without a person stops with a reason instead of hanging.
+fn answer_in_terminal(
+    run: &mut SimRun,
+    renderer: &mut Option<Result<OffscreenRenderer, String>>,
+) -> Result<bool, String> {
+    let Some(pending) = run.waiting().cloned() else {
+        return Ok(false);
+    };
+    let renderer = renderer.get_or_insert_with(|| {
+        OffscreenRenderer::new().map_err(|e| format!("no renderer for the camera image: {e}"))
+    });
+    let (png, seen) = match renderer {
+        Ok(r) => match camera_png(r, &pending) {
+            Ok(png) => {
+                let path = std::env::temp_dir().join(format!(
+                    "bt-builder-ask-{}-{:.1}.png",
+                    std::process::id(),
+                    pending.time
+                ));
+                match crate::scene::write_atomic(&path, &png) {
+                    Ok(()) => (png, format!("head camera: {}", path.display())),
+                    Err(e) => (png, format!("head camera image not saved: {e}")),
+                }
+            }
+            Err(e) => (Vec::new(), e),
+        },
+        Err(e) => (Vec::new(), e.clone()),
+    };
+    let stdin = std::io::stdin();
+    let (judgement, reply) =
+        ask_person(&pending, &seen, &mut stdin.lock(), &mut std::io::stderr())?;
+    let evidence = Evidence {
+        image_png: png,
+        prompt: pending.question.text.clone(),
+        reply,
+        model: PERSON.into(),
+    };
+    Ok(run.answer(judgement, Some(evidence)))
+}
+
+fn camera_png(r: &mut OffscreenRenderer, p: &PendingQuestion) -> Result<Vec<u8>, String> {
+    let (w, h) = (640, 480);
+    let rgba = r
+        .render(&p.scene, &p.camera, w, h)
+        .map_err(|e| format!("rendering the head camera: {e}"))?;
+    encode_png(w, h, &rgba).map_err(|e| format!("encoding the camera image: {e}"))
+}
+
+/// Asks one visual check on `out` and reads y/n from `input` until it gets one; returns the judgement and
+/// the answer as typed. `Err` at the end of input.
+pub fn ask_person(
+    p: &PendingQuestion,
+    seen: &str,
+    input: &mut dyn BufRead,
+    out: &mut dyn Write,
+) -> Result<(Judgement, String), String> {
+    let q = p.question.text.trim();
+    let _ = writeln!(
+        out,
+        "\nVisual check at {:.1} s: \"{q}\"\n  ({seen})",
+        p.time
+    );
+    loop {
+        let _ = write!(out, "  Is it true? [y/n] ");
+        let _ = out.flush();
+        let mut line = String::new();
+        match input.read_line(&mut line) {
+            Ok(0) => return Err(format!("{NO_ANSWER}: \"{q}\"")),
+            Ok(_) => {}
+            Err(e) => return Err(format!("{NO_ANSWER}: \"{q}\" (reading it failed: {e})")),
+        }
+        let typed = line.trim().to_lowercase();
+        match typed.as_str() {
+            "y" | "yes" | "true" => {
+                return Ok((Judgement::Yes("a person answered yes".into()), typed));
+            }
+            "n" | "no" | "false" => {
+                return Ok((Judgement::No("a person answered no".into()), typed));
+            }
+            _ => {
+                let _ = writeln!(out, "  Please answer y or n.");
+            }
+        }
     }
 }

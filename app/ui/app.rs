@@ -97,6 +97,8 @@ pub struct BtApp {
     autosaved_chat: ChatSession,
     chat: chat::ChatState,
     use_vlm: bool,
+    /// "Ask me": a person answers visual checks (see `ask.rs`); not kept in the session.
+    ask_person: bool,
     scene_editor: super::scene_editor::SceneEditorState,
     recent: Vec<PathBuf>,
     pending_discard: Option<Pending>,
@@ -201,6 +203,7 @@ impl BtApp {
             autosaved_chat: ChatSession::default(),
             chat: chat::ChatState::new(restored.as_ref().and_then(|s| s.chat.clone())),
             use_vlm: restored.as_ref().is_some_and(|s| s.use_vlm),
+            ask_person: false,
             scene_editor: Default::default(),
             recent: restored
                 .as_ref()
@@ -247,7 +250,9 @@ impl BtApp {
             return;
         };
         self.chat.visual_error = None;
-        let perception = if self.use_vlm {
+        let perception = if self.ask_person {
+            PerceptionKind::Ask
+        } else if self.use_vlm {
             PerceptionKind::Vlm
         } else if self.misjudge > 0.0 {
             PerceptionKind::Misjudging(self.misjudge)
@@ -428,9 +433,11 @@ impl BtApp {
                 self.reset_run();
             }
             ui.label("Perception");
-            let before = (self.misjudge, self.use_vlm);
+            let before = (self.misjudge, self.use_vlm, self.ask_person);
             egui::ComboBox::from_id_salt("perception")
-                .selected_text(if self.use_vlm {
+                .selected_text(if self.ask_person {
+                    "ask me".to_string()
+                } else if self.use_vlm {
                     "VLM (model in chat settings)".to_string()
                 } else if self.misjudge > 0.0 {
                     format!("truth, misjudge {:.0}%", self.misjudge * 100.0)
@@ -438,8 +445,9 @@ impl BtApp {
                     "ground truth".into()
                 })
                 .show_ui(ui, |ui| {
-                    if ui.selectable_label(!self.use_vlm && self.misjudge == 0.0, "ground truth").clicked() {
+                    if ui.selectable_label(!self.use_vlm && !self.ask_person && self.misjudge == 0.0, "ground truth").clicked() {
                         self.use_vlm = false;
+                        self.ask_person = false;
                         self.misjudge = 0.0;
                     }
                     ui.selectable_value(
@@ -458,12 +466,22 @@ impl BtApp {
                         .clicked()
                     {
                         self.use_vlm = true;
+                        self.ask_person = false;
+                    }
+                    if ui
+                        .selectable_label(self.ask_person, "ask me")
+                        .on_hover_text("Each visual check pauses the run and asks you, with the head-camera image")
+                        .clicked()
+                    {
+                        self.ask_person = true;
+                        self.use_vlm = false;
                     }
                 });
-            if self.use_vlm && self.misjudge != before.0 {
+            if (self.use_vlm || self.ask_person) && self.misjudge != before.0 {
                 self.use_vlm = false;
+                self.ask_person = false;
             }
-            if (self.misjudge, self.use_vlm) != before {
+            if (self.misjudge, self.use_vlm, self.ask_person) != before {
                 self.reset_run();
             }
         });
@@ -1179,8 +1197,21 @@ impl eframe::App for BtApp {
         #[cfg(target_arch = "wasm32")]
         self.web_frame();
         self.discard_prompt(&ctx);
+        // With "ask me" the chat must not send the waiting question to the model: it does not see the run
+        // while it polls (a run it replaces in the meantime stays).
+        let (parked, error_before) = if self.ask_person {
+            (self.run.take(), self.run_error.clone())
+        } else {
+            (None, None)
+        };
         self.poll_chat(&ctx);
+        if self.run.is_none() && parked.is_some() && self.run_error == error_before {
+            self.run = parked;
+        }
         if let Some(r) = &mut self.run {
+            let repaint = ctx.clone();
+            super::ask::sync(r, move || repaint.request_repaint());
+            super::ask::window(&ctx, r, self.has_gpu);
             r.advance(dt, &self.breakpoints);
             if r.playing {
                 ctx.request_repaint();

@@ -2,6 +2,7 @@
 //! eframe window. A layer on top of the core modules; nothing below it knows of egui.
 
 mod app;
+mod ask;
 mod document;
 pub mod graph;
 mod highlight;

@@ -2,9 +2,7 @@
 //! breakpoints. No egui here; the views read it.
 
 use crate::exec::State;
-use crate::sim::{
-    Deferred, GroundTruth, Limit, Limits, Misjudging, Perception, Setup, SimRun, Snapshot,
-};
+use crate::sim::{Limit, Limits, PerceptionSpec, Setup, SimRun, Snapshot};
 use crate::tree::{NodeId, Tree};
 use std::collections::HashSet;
 
@@ -17,6 +15,20 @@ pub enum PerceptionKind {
     Misjudging(f64),
     /// A VLM answers from the head-camera image; the run waits for each answer.
     Vlm,
+    /// A person answers each visual check ("ask me"); the run waits for each answer.
+    Ask,
+}
+
+impl PerceptionKind {
+    /// The perception spec this choice stands for (the one factory of evaluators).
+    pub fn spec(self) -> PerceptionSpec {
+        match self {
+            PerceptionKind::Truth => PerceptionSpec::Truth,
+            PerceptionKind::Misjudging(rate) => PerceptionSpec::Misjudge(rate),
+            PerceptionKind::Vlm => PerceptionSpec::Vlm(None),
+            PerceptionKind::Ask => PerceptionSpec::Ask,
+        }
+    }
 }
 
 /// What one tick looked like, for scrubbing back to it.
@@ -54,6 +66,8 @@ pub struct RunState {
     pub paused_because: Option<String>,
     /// Bounds on the run (ticks, simulated time, model calls), so a runaway tree stops with a reason.
     pub limits: Limits,
+    /// With "ask me" perception: the question a person is being asked (see [`super::ask`]).
+    pub person: Option<super::ask::PersonAsk>,
     carry: f64,
 }
 
@@ -68,11 +82,7 @@ impl RunState {
         seed: u64,
         perception: PerceptionKind,
     ) -> Result<RunState, String> {
-        let p: Box<dyn Perception> = match perception {
-            PerceptionKind::Truth => Box::new(GroundTruth),
-            PerceptionKind::Misjudging(rate) => Box::new(Misjudging::new(rate, seed ^ 0x5eed_cafe)),
-            PerceptionKind::Vlm => Box::new(Deferred::new("vlm")),
-        };
+        let p = perception.spec().build(&setup.env, seed);
         let run = SimRun::new(setup, tree, p, seed)?;
         let mut s = RunState {
             run,
@@ -84,6 +94,7 @@ impl RunState {
             perception,
             paused_because: None,
             limits: Limits::default(),
+            person: None,
             carry: 0.0,
         };
         s.record();

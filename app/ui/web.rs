@@ -471,7 +471,9 @@ impl BtApp {
             status: self.status.clone(),
             frames: self.frames_drawn,
             nodes,
-            perception: if self.use_vlm {
+            perception: if self.ask_person {
+                "ask".into()
+            } else if self.use_vlm {
                 "vlm".into()
             } else if self.misjudge > 0.0 {
                 format!("misjudge:{}", self.misjudge)
@@ -483,26 +485,22 @@ impl BtApp {
     }
 
     /// Sets who answers visual checks: `truth` (the simulator), `misjudge:<rate>` (truth that misjudges
-    /// stained empty cups at that rate) or `vlm` (the model in the chat settings); the run starts over.
+    /// stained empty cups at that rate), `vlm` (the model in the chat settings) or `ask` (the person at
+    /// the app, with Yes / No); the run starts over. Read by [`crate::sim::PerceptionSpec::parse`].
     pub fn set_perception(&mut self, kind: &str) -> Result<(), String> {
-        let kind = kind.trim();
-        let (vlm, misjudge) = match kind {
-            "truth" => (false, 0.0),
-            "vlm" => (true, 0.0),
-            _ => match kind
-                .strip_prefix("misjudge:")
-                .map(|r| r.trim().parse::<f64>())
-            {
-                Some(Ok(r)) if (0.0..=1.0).contains(&r) => (false, r),
-                _ => {
-                    return Err(format!(
-                        "unknown perception \"{kind}\": truth, vlm or misjudge:<0..1>"
-                    ))
-                }
-            },
+        use crate::sim::PerceptionSpec;
+        let (vlm, misjudge, ask) = match PerceptionSpec::parse(kind)? {
+            PerceptionSpec::Truth => (false, 0.0, false),
+            PerceptionSpec::Misjudge(r) => (false, r, false),
+            PerceptionSpec::Vlm(_) => (true, 0.0, false),
+            PerceptionSpec::Ask => (false, 0.0, true),
+            PerceptionSpec::Scripted { .. } => {
+                return Err("scripted perception is for the command line (bt-builder run)".into())
+            }
         };
         self.use_vlm = vlm;
         self.misjudge = misjudge;
+        self.ask_person = ask;
         self.reset_run();
         Ok(())
     }
