@@ -4,7 +4,6 @@ mod actions;
 mod btcpp;
 mod check_images;
 mod claims;
-mod claims;
 mod cli;
 mod conformance;
 mod crash;

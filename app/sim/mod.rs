@@ -5,7 +5,6 @@
 //! the same trace and final poses on every run.
 
 pub mod claims;
-pub mod claims;
 mod experiment;
 mod perception;
 mod run;
