@@ -773,6 +773,7 @@ fn replay_serves_repeated_requests_in_order_then_repeats_the_last() {
                 text: answer.into(),
                 model: "hand".into(),
                 finish_reason: Some("stop".into()),
+                usage: None,
             },
         });
     }
@@ -923,4 +924,80 @@ fn calls_on_separate_threads_share_one_client_with_a_keep_alive_server() {
         assert_eq!(r.expect("reply").text, want);
     }
     assert_eq!(server.count(), 4);
+}
+
+#[test]
+fn token_usage_is_read_from_whole_and_streamed_replies_and_kept_in_recordings() {
+    // A whole reply with `usage`.
+    let mut whole = json!({
+        "model": "test-model",
+        "choices": [{"index": 0, "message": {"role": "assistant", "content": "ok"}, "finish_reason": "stop"}],
+        "usage": {"prompt_tokens": 120, "completion_tokens": 7, "total_tokens": 127}
+    });
+    // A stream whose last chunk (empty choices) carries `usage`, as OpenAI sends with include_usage.
+    let usage_chunk = format!(
+        "data: {}\n\n",
+        json!({"model": "test-model", "choices": [],
+               "usage": {"prompt_tokens": 50, "completion_tokens": 3, "total_tokens": 53}})
+    );
+    let stream = Reply::stream_raw(vec![
+        Reply::delta_event(Some("Pick"), None).into_bytes(),
+        Reply::delta_event(Some(" up"), Some("stop")).into_bytes(),
+        usage_chunk.into_bytes(),
+        b"data: [DONE]\n\n".to_vec(),
+    ]);
+    let plain = Reply::completion("no usage");
+    let server = TestServer::script(vec![Reply::json(200, whole.clone()), stream, plain]);
+    let p = provider(&server.url(), Some("k"));
+    let log_p = Provider::recording(p, "test");
+    let rec_p = Arc::new(log_p.0);
+
+    let (r, _) = run(&rec_p, &ask("whole"), false);
+    let u = r.expect("reply").usage.expect("usage of a whole reply");
+    assert_eq!(
+        (u.prompt_tokens, u.completion_tokens, u.total_tokens),
+        (Some(120), Some(7), Some(127))
+    );
+    assert_eq!(u.total(), Some(127));
+    let c = &server.calls()[0];
+    assert_eq!(
+        c.json().get("stream_options"),
+        None,
+        "only streams ask for usage"
+    );
+
+    let (r, _) = run(&rec_p, &ask("streamed"), true);
+    let reply = r.expect("reply");
+    assert_eq!(reply.text, "Pick up");
+    assert_eq!(reply.usage.and_then(|u| u.total()), Some(53));
+    let c = &server.calls()[1];
+    assert_eq!(c.json()["stream_options"], json!({"include_usage": true}));
+
+    let (r, _) = run(&rec_p, &ask("plain"), false);
+    assert_eq!(
+        r.expect("reply").usage,
+        None,
+        "no usage given, none made up"
+    );
+
+    // Recorded and replayed with the counts; an old recording without them still loads.
+    let rec = log_p.1.lock().unwrap().clone();
+    let json_text = rec.to_json_string();
+    assert!(json_text.contains("\"total_tokens\": 127"), "{json_text}");
+    let back = Recording::from_json_str(&json_text).expect("parse");
+    assert_eq!(back, rec);
+    let replay = Arc::new(Provider::replay(back));
+    let (r, _) = run(&replay, &ask("streamed"), true);
+    assert_eq!(r.expect("replayed").usage.and_then(|u| u.total()), Some(53));
+    let old = r#"{"note": "old", "exchanges": [{"request": {"messages": [{"role": "user", "parts": [{"type": "text", "text": "hi"}]}]}, "reply": {"text": "hello", "model": "m"}}]}"#;
+    let old = Recording::from_json_str(old).expect("an old recording loads");
+    assert_eq!(old.exchanges[0].reply.usage, None);
+
+    // Only prompt and completion counts: the total is their sum; no count at all is no usage.
+    whole["usage"] = json!({"prompt_tokens": 10, "completion_tokens": 2});
+    let r = bt_builder::model::parse_completion(whole.to_string().as_bytes(), "m").unwrap();
+    assert_eq!(r.usage.and_then(|u| u.total()), Some(12));
+    whole["usage"] = json!({});
+    let r = bt_builder::model::parse_completion(whole.to_string().as_bytes(), "m").unwrap();
+    assert_eq!(r.usage, None);
 }

@@ -365,6 +365,7 @@ fn recording_for(name: &str, reply: &str) -> PathBuf {
             text: reply.to_string(),
             model: "hand-written".into(),
             finish_reason: Some("stop".into()),
+            usage: None,
         },
     });
     let path = temp_dir(&format!("rec-{name}")).join("rec.json");

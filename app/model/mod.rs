@@ -27,7 +27,7 @@ pub use client::{ClientOptions, OpenAiClient};
 pub use replay::{replay_key, Exchange, Recording, RecordingProvider, ReplayProvider};
 pub use types::{
     base64_decode, base64_encode, ApiKey, ApiKind, ChatReply, ChatRequest, Endpoint, Message,
-    ModelError, Part, Role, DEFAULT_AZURE_API_VERSION, DEFAULT_BASE_URL, DEFAULT_MODEL,
+    ModelError, Part, Role, Usage, DEFAULT_AZURE_API_VERSION, DEFAULT_BASE_URL, DEFAULT_MODEL,
 };
 pub use wire::{error_message, message_json, parse_completion, request_json};
 

@@ -117,6 +117,48 @@ pub struct ChatReply {
     /// Why the model stopped (`stop`, `length`, ...), when the server says.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub finish_reason: Option<String>,
+    /// The tokens the call used, when the server says (whole replies carry `usage`; a stream carries it
+    /// in its last chunk when asked with `stream_options.include_usage`). Absent in older recordings.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub usage: Option<Usage>,
+}
+
+/// The token counts of one call, as the server reports them (OpenAI's `usage` object); each count is
+/// optional because compatible servers fill in some, all or none of them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct Usage {
+    /// Tokens of the request (messages, images included).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub prompt_tokens: Option<u64>,
+    /// Tokens of the reply.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub completion_tokens: Option<u64>,
+    /// Both together, as the server counts them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub total_tokens: Option<u64>,
+}
+
+impl Usage {
+    /// The call's total: `total_tokens`, else prompt plus completion tokens; `None` when the server
+    /// gave no count at all.
+    pub fn total(&self) -> Option<u64> {
+        self.total_tokens
+            .or(match (self.prompt_tokens, self.completion_tokens) {
+                (None, None) => None,
+                (p, c) => Some(p.unwrap_or(0).saturating_add(c.unwrap_or(0))),
+            })
+    }
+
+    /// Reads an OpenAI `usage` object; `None` when the value is not an object with at least one count.
+    pub fn from_json(v: &serde_json::Value) -> Option<Usage> {
+        let n = |k: &str| v.get(k).and_then(serde_json::Value::as_u64);
+        let u = Usage {
+            prompt_tokens: n("prompt_tokens"),
+            completion_tokens: n("completion_tokens"),
+            total_tokens: n("total_tokens"),
+        };
+        (u != Usage::default()).then_some(u)
+    }
 }
 
 /// An API key. It prints as `***`, has no serde form, and is only ever read to build a request header, so

@@ -1,7 +1,7 @@
 //! The OpenAI chat-completions wire format: building request bodies, reading whole and streamed replies,
 //! and pulling a readable message out of an error body. No network here, so all of it is plain functions.
 
-use super::types::{ChatReply, ChatRequest, Message, ModelError, Part};
+use super::types::{ChatReply, ChatRequest, Message, ModelError, Part, Usage};
 use serde_json::{json, Map, Value};
 
 /// The JSON content of one message. A message whose only part is text is sent as a plain string (the form
@@ -26,7 +26,8 @@ pub fn message_json(m: &Message) -> Value {
 
 /// The request body for `POST {base}/chat/completions`: `model`, `messages`, `stream`, and `temperature`,
 /// `top_p` and `max_tokens` when the request sets them (a sampling value that is not a finite number is
-/// left out).
+/// left out). A streamed request also asks for the token counts in the stream's last chunk
+/// (`stream_options: {include_usage: true}`).
 pub fn request_json(model: &str, req: &ChatRequest, stream: bool) -> Value {
     let mut body = Map::new();
     body.insert("model".into(), Value::String(model.to_string()));
@@ -35,6 +36,9 @@ pub fn request_json(model: &str, req: &ChatRequest, stream: bool) -> Value {
         Value::Array(req.messages.iter().map(message_json).collect()),
     );
     body.insert("stream".into(), Value::Bool(stream));
+    if stream {
+        body.insert("stream_options".into(), json!({"include_usage": true}));
+    }
     for (key, value) in [("temperature", req.temperature), ("top_p", req.top_p)] {
         if let Some(t) = value.filter(|t| t.is_finite()) {
             // Through the shortest decimal form, so 0.2f32 goes out as 0.2 and not 0.20000000298023224.
@@ -160,6 +164,7 @@ pub fn parse_completion(body: &[u8], fallback_model: &str) -> Result<ChatReply, 
             .unwrap_or(fallback_model)
             .to_string(),
         finish_reason,
+        usage: v.get("usage").and_then(Usage::from_json),
     })
 }
 
@@ -174,6 +179,8 @@ pub(crate) struct StreamState {
     pub finish_reason: Option<String>,
     /// `[DONE]` was received.
     pub done: bool,
+    /// The token counts, from the (last) event that carries `usage`.
+    pub usage: Option<Usage>,
 }
 
 impl StreamState {
@@ -210,8 +217,11 @@ impl StreamState {
                 .filter(|m| !m.is_empty())
                 .map(str::to_string);
         }
-        // Azure sends a first event with empty `choices` (content filter results) and some servers a last
-        // one with usage only: both carry no text.
+        if let Some(u) = v.get("usage").and_then(Usage::from_json) {
+            self.usage = Some(u);
+        }
+        // Azure sends a first event with empty `choices` (content filter results) and OpenAI, asked to, a
+        // last one with usage only: both carry no text.
         let Some(choice) = v
             .get("choices")
             .and_then(Value::as_array)
@@ -244,6 +254,7 @@ impl StreamState {
             text: self.text,
             model: self.model.unwrap_or_else(|| fallback_model.to_string()),
             finish_reason: self.finish_reason,
+            usage: self.usage,
         })
     }
 }
