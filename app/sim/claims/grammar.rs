@@ -223,6 +223,9 @@ enum Said {
 
 type R<T> = Result<T, ()>;
 
+/// The quantifier a bound such as `at least N` makes of its number.
+type BoundOf = fn(u32) -> Option<Quant>;
+
 /// Words dropped before reading: they do not change whether a claim holds.
 const FILLERS: [&str; 28] = [
     "still",
@@ -328,20 +331,16 @@ pub fn normalise(words: &[String]) -> Vec<String> {
     w.split_off(start)
 }
 
-/// Reads normalised words as a claim; `Err` when they are outside the grammar.
-pub fn parse(words: &[String], voc: &Vocabulary) -> Result<Claim, ()> {
+/// Reads normalised words as a claim; `None` when they are outside the grammar.
+pub fn parse(words: &[String], voc: &Vocabulary) -> Option<Claim> {
     let mut p = Parser {
         w: words,
         i: 0,
         voc,
         last: None,
     };
-    let c = p.disjunction()?;
-    if p.i == p.w.len() {
-        Ok(c)
-    } else {
-        Err(())
-    }
+    let c = p.disjunction().ok()?;
+    (p.i == p.w.len()).then_some(c)
 }
 
 struct Parser<'a> {
@@ -985,10 +984,10 @@ impl Parser<'_> {
             | "off" | "away" => {
                 self.i += 1;
                 self.eat_any(&["out", "away", "off"]);
-                if !(self.eat("of") || self.eat("from") || self.eat("off")) {
-                    if !matches!(w.as_str(), "out" | "outside" | "off") || self.at_clause_end() {
-                        return Err(());
-                    }
+                if !(self.eat("of") || self.eat("from") || self.eat("off"))
+                    && (!matches!(w.as_str(), "out" | "outside" | "off") || self.at_clause_end())
+                {
+                    return Err(());
                 }
                 let t = self.target()?;
                 self.relation(Rel::On, t, true)
@@ -1088,7 +1087,7 @@ impl Parser<'_> {
                 return Some(q);
             }
         }
-        let bound = |p: &mut Self, words: &[&str], f: fn(u32) -> Option<Quant>| {
+        let bound = |p: &mut Self, words: &[&str], f: BoundOf| {
             let k = words.len();
             if p.w.len() > p.i + k
                 && p.w[p.i..p.i + k]
@@ -1104,7 +1103,7 @@ impl Parser<'_> {
             }
             None
         };
-        let forms: [(&[&str], fn(u32) -> Option<Quant>); 8] = [
+        let forms: [(&[&str], BoundOf); 8] = [
             (&["at", "least"], |v| Some(Quant::AtLeast(v))),
             (&["at", "most"], |v| Some(Quant::AtMost(v))),
             (&["no", "more", "than"], |v| Some(Quant::AtMost(v))),
@@ -1391,11 +1390,11 @@ impl Parser<'_> {
                 break;
             }
             if self.eat_any(&["held", "grasped", "carried"]) || self.eat_seq(&["being", "held"]) {
-                if self.eat("by") || self.eat("in") {
-                    if !matches!(self.target(), Ok(Np::Hand | Np::Robot)) {
-                        self.i = save;
-                        break;
-                    }
+                if (self.eat("by") || self.eat("in"))
+                    && !matches!(self.target(), Ok(Np::Hand | Np::Robot))
+                {
+                    self.i = save;
+                    break;
                 }
                 o.mods.push((Pred::Held, false));
                 continue;

@@ -25,7 +25,7 @@ use std::cell::RefCell;
 pub fn understand(text: &str, world: &World, places: &[Place]) -> Result<Claim, String> {
     let voc = Vocabulary::new(world, places);
     let words = grammar::normalise(&lexer::words(text));
-    grammar::parse(&words, &voc).map_err(|()| explain(text, &words, &voc))
+    grammar::parse(&words, &voc).ok_or_else(|| explain(text, &words, &voc))
 }
 
 /// A claim checked against a world.
