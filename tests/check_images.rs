@@ -379,14 +379,10 @@ fn hiding_or_sinking_the_liquid_leaves_no_liquid_pixels_and_fails_the_check() {
     let Shape::Cup { height, .. } = cup_prim.shape else {
         panic!("the held cup is drawn as a cup");
     };
-    let cup_centre = cup_prim.transform.column(3).xyz();
     let mut sunk = v.scene.clone();
     for p in sunk.primitives.iter_mut().filter(|p| p.id == liquid_id) {
-        let up = p.transform * nalgebra::Vector4::new(0.0, 0.0, 1.0, 0.0);
-        let axis = Vector3::new(up.x, up.y, up.z).normalize();
-        let z = axis.dot(&(p.transform.column(3).xyz() - cup_centre));
-        let drop = z - (-height / 2.0 + 0.004);
-        p.transform = nalgebra::Matrix4::new_translation(&(-axis * drop)) * p.transform;
+        p.transform = cup_prim.transform
+            * nalgebra::Matrix4::new_translation(&Vector3::new(0.0, 0.0, -height / 2.0 + 0.004));
     }
     let m = measure(&sunk, &v.camera, cup);
     assert_eq!(m.liquid, 0, "a liquid below the bottom is not seen");

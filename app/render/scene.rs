@@ -171,7 +171,11 @@ impl Primitive {
     }
 
     /// A liquid surface for a cup drawn with `cup_pose` and `Shape::Cup { radius, height }`: a disc just
-    /// inside the wall at `fill` (0 = the inner bottom, 1 = the rim), coloured `color`, glossy.
+    /// inside the wall at `fill` (0 = the inner bottom, 1 = the rim), coloured `color`, glossy. In a tilted
+    /// cup the surface stays level, as liquid does: the ellipse where a horizontal plane through the cup's
+    /// axis at `fill` cuts the inner wall (moved along the axis as far as needed to stay between the bottom
+    /// and the rim). Tilted further than 60 degrees, or when the ellipse cannot fit, it is drawn across the
+    /// cup instead.
     pub fn liquid_in_cup(
         cup_pose: Isometry3<f32>,
         radius: f32,
@@ -182,15 +186,31 @@ impl Primitive {
         let inner_radius = radius * (1.0 - CUP_WALL_FRACTION) * 0.995;
         let bottom = -height / 2.0 + height * CUP_BOTTOM_FRACTION;
         let z = bottom + (height / 2.0 - bottom) * fill.clamp(0.0, 1.0);
-        let pose = cup_pose * Isometry3::translation(0.0, 0.0, z.max(bottom + 0.0005));
-        Self::new(
-            Shape::Disc {
-                radius: inner_radius,
-            },
-            pose,
-        )
-        .with_color(color)
-        .with_gloss(0.8)
+        let z = z.max(bottom + 0.0005);
+        let disc = Shape::Disc {
+            radius: inner_radius,
+        };
+        let across = Self::new(disc, cup_pose * Isometry3::translation(0.0, 0.0, z))
+            .with_color(color)
+            .with_gloss(0.8);
+        let axis = cup_pose.rotation * Vector3::z();
+        let cos = axis.z;
+        if !(0.5..0.9999).contains(&cos) {
+            return across;
+        }
+        // The level ellipse reaches `inner_radius * tan` up and down the axis from its centre.
+        let reach = inner_radius * (1.0 - cos * cos).sqrt() / cos;
+        let (lo, hi) = (bottom + 0.0005 + reach, height / 2.0 - reach);
+        if lo > hi {
+            return across;
+        }
+        let centre = cup_pose * nalgebra::Point3::new(0.0, 0.0, z.clamp(lo, hi));
+        let yaw = axis.y.atan2(axis.x);
+        let mut level = across;
+        level.transform = Matrix4::new_translation(&centre.coords)
+            * Matrix4::from_euler_angles(0.0, 0.0, yaw)
+            * Matrix4::new_nonuniform_scaling(&Vector3::new(1.0 / cos, 1.0, 1.0));
+        level
     }
 
     /// A dried stain on the inner bottom of a cup drawn with `cup_pose` and `Shape::Cup { radius, height }`:
