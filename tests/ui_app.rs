@@ -1,7 +1,7 @@
 //! The real app driven headless with egui_kittest: panels, stepping, text edits, scene edits.
 
 use bt_builder::exec::State;
-use bt_builder::ui::{BtApp, StartOptions};
+use bt_builder::ui::{BtApp, ChatEntry, StartOptions};
 use egui_kittest::kittest::Queryable;
 use egui_kittest::Harness;
 
@@ -147,9 +147,38 @@ fn the_session_autosaves_and_is_restored_on_the_next_launch() {
     let new_app = || {
         Harness::builder()
             .with_size([1400.0, 900.0])
-            .build_eframe(|cc| BtApp::new(cc, StartOptions::default()))
+            .build_eframe(|cc| {
+                BtApp::new(
+                    cc,
+                    StartOptions {
+                        first_launch_demo: true,
+                        ..Default::default()
+                    },
+                )
+            })
+    };
+    let demo_labels = |h: &Harness<'static, BtApp>| {
+        h.state()
+            .chat_entries()
+            .iter()
+            .filter(|e| matches!(e, ChatEntry::Info(t) if t.starts_with("Replayed from")))
+            .count()
     };
     let mut h = new_app();
+    // The first launch replays the demo conversation (its reply comes from a worker thread).
+    for _ in 0..500 {
+        h.step();
+        if h.state()
+            .chat_entries()
+            .iter()
+            .any(|e| matches!(e, ChatEntry::Accepted { .. }))
+        {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    assert_eq!(demo_labels(&h), 1, "{:?}", h.state().chat_entries());
+    let demo_chat = h.state().chat_entries().to_vec();
     h.run_steps(2);
     let edited = "root {\n    sequence {\n        action [PickUp, \"cup\", \"table\", \"table_area\"]\n    }\n}\n";
     let text = h.state().document().text.clone();
@@ -180,6 +209,10 @@ fn the_session_autosaves_and_is_restored_on_the_next_launch() {
     assert_eq!(h.state().document().text, edited);
     assert_eq!(h.state().document().tree().len(), 3);
     h.get_by_label_contains("Restored the last session");
+    // The restored session keeps its own conversation: the demo is not replayed again.
+    h.run_steps(5);
+    assert_eq!(h.state().chat_entries(), &demo_chat[..]);
+    assert_eq!(demo_labels(&h), 1);
     std::env::remove_var("BT_BUILDER_SESSION");
     let _ = std::fs::remove_file(&path);
 }

@@ -394,3 +394,112 @@ fn the_chat_settings_take_a_prompt_folder_in_the_papers_layout() {
         .any(|x| matches!(x, ChatEntry::Error(e) if e.starts_with("The prompts cannot be read"))));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The shipped demo recording's instruction (the quoted text after `The instruction: ` in its last user
+/// message) and reply, read from the file.
+fn shipped_recording() -> (String, String, String) {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/scenes/cafe/replays/clear_cups.json"
+    );
+    let rec: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let ex = &rec["exchanges"][0];
+    let msgs = ex["request"]["messages"].as_array().unwrap();
+    let last_user = msgs.iter().rev().find(|m| m["role"] == "user").unwrap();
+    let text = last_user["parts"][0]["text"].as_str().unwrap().to_string();
+    let reply = ex["reply"]["text"].as_str().unwrap().to_string();
+    (text, reply, rec["note"].as_str().unwrap().to_string())
+}
+
+#[test]
+fn a_first_launch_replays_the_shipped_demo_conversation_as_version_1() {
+    // The server only proves that nothing is sent: the demo must not reach any model.
+    let server = TestServer::start(|_, _| Reply::completion("the demo must not call the model"));
+    let mut h = app_on_server(
+        StartOptions {
+            first_launch_demo: true,
+            ..no_session()
+        },
+        &server.url(),
+    );
+    until(&mut h, |e| {
+        e.iter().any(|x| matches!(x, ChatEntry::Accepted { .. }))
+    });
+    h.run_steps(2);
+    let (query, reply, note) = shipped_recording();
+    assert!(note.starts_with("Hand-written example"), "{note}");
+    let entries = h.state().chat_entries().to_vec();
+    let label = entries
+        .iter()
+        .find_map(|e| match e {
+            ChatEntry::Info(t) if t.starts_with("Replayed from") => Some(t.clone()),
+            _ => None,
+        })
+        .expect("the chat says the conversation is a replay");
+    assert!(
+        label.contains("scenes/cafe/replays/clear_cups.json")
+            && label.contains("not a live model")
+            && label.contains("Hand-written example"),
+        "{label}"
+    );
+    let user = entries
+        .iter()
+        .find_map(|e| match e {
+            ChatEntry::User(t) => Some(t.clone()),
+            _ => None,
+        })
+        .expect("the recorded instruction is the user's message");
+    assert!(
+        query.contains(&format!("The instruction: \"{user}\"")),
+        "{user}"
+    );
+    assert!(entries.contains(&ChatEntry::Model(reply)), "{entries:?}");
+    assert!(
+        entries
+            .iter()
+            .any(|e| matches!(e, ChatEntry::Info(t) if t.contains("set a model in ⚙ Settings"))),
+        "{entries:?}"
+    );
+    // Version 1 is the shipped tree, loaded, with its changes marked, ready to play.
+    let data = h.state_mut().chat_mut().session().conversation.unwrap();
+    assert_eq!(data.versions.len(), 1);
+    let shipped =
+        bt_builder::format::mdsl::parse(include_str!("../scenes/cafe/trees/clear_cups.mdsl"))
+            .unwrap();
+    let v1 = bt_builder::format::mdsl::parse(&data.versions[0].mdsl).unwrap();
+    assert!(v1.same_structure(&shipped), "{}", data.versions[0].mdsl);
+    assert!(h.state().document().tree().same_structure(&shipped));
+    assert!(!h.state().document().changed_nodes().is_empty());
+    h.get_by_label("v1");
+    h.get_by_label_contains("Replayed from scenes/cafe/replays/clear_cups.json");
+    let run = h.state().run_state().expect("a run of version 1");
+    assert!(!run.playing && !run.finished());
+    // Nothing went over the network; the settings are the user's, so the next message goes to their model.
+    assert!(server.requests().is_empty());
+    assert_eq!(
+        h.state_mut().model_settings_mut().provider,
+        bt_builder::ui::ProviderKind::OpenAi
+    );
+    send_chat(&mut h, "also wipe the table afterwards");
+    until(&mut h, |e| {
+        e.iter().any(|x| matches!(x, ChatEntry::Rejected(_)))
+    });
+    let requests = server.requests();
+    assert_eq!(
+        requests.len(),
+        1,
+        "the next message goes to the configured model"
+    );
+    assert!(requests[0]
+        .body_text()
+        .contains("also wipe the table afterwards"));
+}
+
+#[test]
+fn without_the_first_launch_demo_the_chat_starts_empty() {
+    let server = TestServer::start(|_, _| Reply::completion("unused"));
+    let mut h = app(&server);
+    h.run_steps(5);
+    assert!(h.state().chat_entries().is_empty());
+}

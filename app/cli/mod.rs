@@ -262,6 +262,7 @@ pub fn main() -> i32 {
                 scene: cli.scene,
                 tree: cli.tree,
                 screenshot: cli.screenshot,
+                first_launch_demo: true,
             };
             match crate::ui::run_native(start) {
                 Ok(()) => EXIT_OK,

@@ -46,6 +46,10 @@ pub struct StartOptions {
     pub screenshot: Option<PathBuf>,
     /// Do not restore or write the autosaved session (tests, screenshots).
     pub no_session: bool,
+    /// On a first launch (no session restored) on the built-in cafe demo, replay the shipped recording
+    /// in the chat: its instruction, its reply, the tree it became as version 1 (the app binary sets this;
+    /// tests that want an empty chat leave it off).
+    pub first_launch_demo: bool,
 }
 
 /// A file dialog the app is waiting for.
@@ -216,6 +220,9 @@ impl BtApp {
             web: Default::default(),
         };
         app.rebuild_world();
+        if restored.is_none() && app.start.first_launch_demo {
+            app.queue_first_launch_demo();
+        }
         app
     }
 

@@ -164,6 +164,10 @@ pub struct ChatState {
     /// The prompt folder setting as last applied.
     prompts_applied: String,
     replay: Option<(String, Arc<Provider>)>,
+    /// The first-launch demo waits for the first frame (it needs the UI context to wake the UI).
+    demo_pending: bool,
+    /// The call in flight replays the first-launch demo (its end says how to go on).
+    demo_call: bool,
     /// While recording: every successful exchange (requests without credentials), to save for replay.
     record: Option<Arc<Mutex<Recording>>>,
     ptt: Option<crate::voice::PushToTalk>,
@@ -196,6 +200,8 @@ impl ChatState {
             prompts_dirty: false,
             prompts_applied: String::new(),
             replay: None,
+            demo_pending: false,
+            demo_call: false,
             record: None,
             ptt: None,
             speaker: None,
@@ -294,6 +300,16 @@ fn load_recording(file: &str) -> Result<Recording, String> {
     Recording::from_json_str(&text).map_err(|e| format!("{file}: {e}"))
 }
 
+/// The shipped recording a first launch replays in the chat (the cafe demo; built into the app, see
+/// `web::BUILTIN_RECORDINGS`).
+pub const DEMO_RECORDING: &str = "scenes/cafe/replays/clear_cups.json";
+
+/// The first words of a recording's note (up to its first colon or full stop), for the chat's label.
+fn note_head(note: &str) -> &str {
+    let end = note.find([':', '.']).unwrap_or(note.len());
+    note[..end].trim()
+}
+
 /// A prompt source picked in the settings window.
 enum PromptPick {
     /// A folder (native).
@@ -375,6 +391,83 @@ impl BtApp {
         Ok(c)
     }
 
+    /// Asks for the first-launch demo: on the built-in cafe demo (no scene folder, no tree file), the chat
+    /// replays [`DEMO_RECORDING`] on the first frame (see [`BtApp::start_demo_replay`]).
+    pub(super) fn queue_first_launch_demo(&mut self) {
+        let on_demo = self.doc.scene_dir.is_none()
+            && self.doc.tree_path.is_none()
+            && self.doc.scene.name == "cafe"
+            && self.chat.entries.is_empty();
+        self.chat.demo_pending = on_demo;
+    }
+
+    /// Replays the shipped recording through the chat's own path, as a live reply would come: the
+    /// recorded instruction becomes the user's message of a new conversation, the replay provider answers
+    /// it (streamed), and the reply is parsed, compiled and verified into version 1. Nothing goes over
+    /// the network and the model settings stay as they are, so the next message goes to the user's
+    /// model. When the prompts in use are not the ones the recording answers, the chat says so instead.
+    pub fn start_demo_replay(&mut self, ctx: &egui::Context) {
+        self.chat.demo_pending = false;
+        if self.chat.call.is_some() {
+            return;
+        }
+        let Some(json) = super::web::builtin_recording(DEMO_RECORDING) else {
+            return;
+        };
+        let recording = match Recording::from_json_str(json) {
+            Ok(r) => r,
+            Err(e) => {
+                self.chat
+                    .entries
+                    .push(Entry::Error(format!("{DEMO_RECORDING}: {e}")));
+                return;
+            }
+        };
+        let Some(instruction) = super::web::recorded_instruction(json) else {
+            return;
+        };
+        let req = match self
+            .conversation()
+            .and_then(|c| c.ask(&instruction, None).map_err(|e| e.to_string()))
+        {
+            Ok(r) => r,
+            Err(e) => {
+                self.chat.entries.push(Entry::Error(format!(
+                    "The demo recording cannot be replayed: {e}"
+                )));
+                return;
+            }
+        };
+        let key = crate::model::replay_key(&req);
+        if !recording
+            .exchanges
+            .iter()
+            .any(|e| crate::model::replay_key(&e.request) == key)
+        {
+            if let Some(c) = &mut self.chat.conversation {
+                c.cancel();
+            }
+            self.chat.entries.push(Entry::Info(format!(
+                "The demo conversation ({DEMO_RECORDING}) is not shown: the prompts in use differ from \
+                 the ones it was recorded with. Set a model in ⚙ Settings to plan with it."
+            )));
+            return;
+        }
+        self.chat.entries.push(Entry::Info(format!(
+            "Replayed from {DEMO_RECORDING} — a recording, not a live model (its note: \"{}\").",
+            note_head(&recording.note)
+        )));
+        let provider = Arc::new(Provider::replay(recording));
+        self.chat.entries.push(Entry::User(instruction));
+        self.chat.streaming.clear();
+        self.chat.status = format!("replaying {DEMO_RECORDING} …");
+        self.chat.demo_call = true;
+        self.chat.call = Some((
+            spawn_with_wake(provider, req, true, wake(ctx)),
+            Purpose::Plan,
+        ));
+    }
+
     /// The model settings (the settings window edits them; tests set a local server).
     pub fn model_settings_mut(&mut self) -> &mut ModelSettings {
         &mut self.chat.settings
@@ -443,6 +536,9 @@ impl BtApp {
     /// Polls the planning call and the visual check in flight; starts a visual check when the run waits.
     pub fn poll_chat(&mut self, ctx: &egui::Context) {
         self.poll_prompt_pick();
+        if self.chat.demo_pending {
+            self.start_demo_replay(ctx);
+        }
         self.poll_plan_call(ctx);
         self.poll_visual(ctx);
         self.poll_voice(ctx);
@@ -576,6 +672,7 @@ impl BtApp {
         };
         self.chat.call = None;
         self.chat.status.clear();
+        let was_demo = std::mem::take(&mut self.chat.demo_call);
         let streamed = std::mem::take(&mut self.chat.streaming);
         let reply = match result {
             Ok(r) => r,
@@ -591,7 +688,7 @@ impl BtApp {
             }
         };
         self.chat.entries.push(Entry::Model(reply.text.clone()));
-        if self.chat.settings.read_aloud {
+        if self.chat.settings.read_aloud && !was_demo {
             self.read_aloud(ctx, &reply.text);
         }
         let Some(conv) = &mut self.chat.conversation else {
@@ -618,6 +715,21 @@ impl BtApp {
                     "The model's tree is version {}; changes since the last version are outlined in red.",
                     version_index + 1
                 );
+                if was_demo {
+                    if self.doc.previous.is_none() {
+                        // The first version: all of it is new (the shipped tree shown before is the same).
+                        self.doc.previous = crate::format::mdsl::parse("root { wait }").ok();
+                    }
+                    self.chat.entries.push(Entry::Info(
+                        "That was a recording. Press ▶ Play to run the tree; to talk to a model \
+                         yourself, set a model in ⚙ Settings and type below — your message goes to it."
+                            .into(),
+                    ));
+                    self.status = format!(
+                        "The recorded reply's tree is version {}; press Play to run it.",
+                        version_index + 1
+                    );
+                }
             }
             TurnOutcome::Rejected {
                 reason,

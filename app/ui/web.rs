@@ -545,6 +545,7 @@ impl BtApp {
                 .filter(|s| builtin_scene(s).is_some())
                 .map(builtin_dir),
             no_session: link.no_session,
+            first_launch_demo: !link.opens_something(),
             ..Default::default()
         }
     }
