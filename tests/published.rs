@@ -644,3 +644,66 @@ fn the_app_opens_the_folder_and_writes_the_derived_world_out() {
         &derive_simulation(&Scene::load_dir(fixture()).unwrap().environment)
     );
 }
+
+/// The published situation values are for another robot's hand and reach: where IK cannot reach what a
+/// value asks for, the run uses the mapping's default for that field and notes it once.
+#[test]
+fn situation_values_beyond_reach_fall_back_to_the_defaults_with_one_note_each() {
+    let dir = temp_dir("beyond-reach");
+    copy_fixture(&dir);
+    let path = dir.join("environment_data_x.json");
+    let mut v: Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    // Our own numbers, all beyond cafe_bot's arm: a stop 0.9 m before the mug, a pre-grasp pose far
+    // to the side and above, a stop 0.85 m before the bin and a drop pose 1 m over it and off to the side.
+    let mug = &mut v["objects_metadata"]["mug"]["right situation"];
+    mug["nav_position"] = json!([0.9, 0.05, 0.0]);
+    mug["bring_position"] = json!([-0.2, -0.35, 0.25]);
+    mug["bring_orientation"] = json!([0.0, 0.0, -0.5, 0.8660254]);
+    let bin = &mut v["assets_metadata"]["waste_bin"]["default situation"];
+    bin["nav_position"] = json!([0.85, 0.2, 0.0]);
+    bin["bring_position"] = json!([0.45, -0.3, 1.0]);
+    std::fs::write(&path, serde_json::to_string_pretty(&v).unwrap()).unwrap();
+    let s = Scene::load_dir(&dir).unwrap();
+    let setup = Setup::with_cafe_bot(s.environment.clone(), s.actions.clone()).unwrap();
+    let mut run = SimRun::with_truth(&setup, &paper_tree(), 1).unwrap();
+    let out = run.run_to_end(20_000);
+    let events: Vec<String> = run
+        .sim_events()
+        .iter()
+        .map(|e| format!("{} {} {} {}", e.action, e.step, e.what, e.detail))
+        .collect();
+    assert_eq!(out.root, State::Succeeded, "{}", events.join("\n"));
+    let w = run.world();
+    let bin = w.asset("waste_bin").unwrap();
+    assert!(w.is_inside(w.object_index("mug_1").unwrap(), bin));
+    let notes: Vec<&str> = run.notes().iter().map(|n| n.text.as_str()).collect();
+    for (at, field) in [
+        ("objects_metadata.mug.\"right situation\"", "nav_position"),
+        ("objects_metadata.mug.\"right situation\"", "bring_position"),
+        (
+            "assets_metadata.waste_bin.\"default situation\"",
+            "nav_position",
+        ),
+        (
+            "assets_metadata.waste_bin.\"default situation\"",
+            "bring_position",
+        ),
+    ] {
+        let n = notes
+            .iter()
+            .filter(|n| {
+                n.starts_with(&format!("{at}: {field}")) && n.contains("out of this robot's reach")
+            })
+            .count();
+        assert_eq!(n, 1, "one note for {at} {field}: {notes:#?}");
+    }
+    assert!(notes
+        .iter()
+        .filter(|n| n.contains("out of this robot's reach"))
+        .all(|n| n.contains("the mapping's default is used")));
+    // The same run again is the same trace (the fallback is deterministic).
+    let mut again = SimRun::with_truth(&setup, &paper_tree(), 1).unwrap();
+    again.run_to_end(20_000);
+    assert_eq!(run.trace_jsonl(json!({})), again.trace_jsonl(json!({})));
+    let _ = std::fs::remove_dir_all(&dir);
+}

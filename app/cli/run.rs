@@ -259,6 +259,13 @@ pub fn run(a: &RunArgs) -> i32 {
         }
     }
     ok.sort_by_key(|t| t.trial);
+    // The runs' notes (situation values not used, and what was done instead), each once.
+    let mut said = std::collections::BTreeSet::new();
+    for n in ok.iter().flat_map(|t| &t.notes) {
+        if said.insert(n.as_str()) {
+            eprintln!("note: {n}");
+        }
+    }
     if let Some(path) = &a.trace {
         let text: String = ok.iter().filter_map(|t| t.trace.clone()).collect();
         if let Err(e) = crate::scene::write_atomic(path, text.as_bytes()) {

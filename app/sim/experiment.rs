@@ -157,6 +157,8 @@ pub struct TrialResult {
     pub note: Option<String>,
     /// The run's trace as JSON lines, when asked for.
     pub trace: Option<String>,
+    /// The run's notes ([`SimRun::notes`]): situation values it could not use and what it did instead.
+    pub notes: Vec<String>,
 }
 
 impl TrialResult {
@@ -260,6 +262,7 @@ pub fn run_trial_with(
         sim_time: out.time,
         note,
         trace,
+        notes: run.notes().iter().map(|n| n.text.clone()).collect(),
     })
 }
 

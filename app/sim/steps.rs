@@ -104,6 +104,18 @@ struct GraspPlan {
     pre: Isometry3<f64>,
     /// The grasp tool pose.
     grasp: Isometry3<f64>,
+    /// The mapping's default pre-grasp and grasp poses, with the note to record, when `pre`/`grasp` come
+    /// from the situation's bring pose (used if IK cannot reach the situation's poses).
+    fallback: Option<(Isometry3<f64>, Isometry3<f64>, String)>,
+}
+
+/// A pose to use instead when IK cannot reach the situation's one: the mapping's default, and the note
+/// that says so (worded the same every time, so a run records it once).
+struct Fallback {
+    pose: Isometry3<f64>,
+    note: String,
+    /// Whether the grasp plan switches to its default poses when this is used.
+    swap_plan: bool,
 }
 
 /// One BT action being performed.
@@ -556,13 +568,35 @@ impl ActionRun {
                     self.next_with(world, Some(&*ctx));
                     return Ok(());
                 };
-                self.notes.extend(r.notes);
+                self.notes.extend(r.notes.iter().cloned());
                 let h = world.robot.base[2];
-                let off = level(h) * Vector3::new(n[0], n[1], 0.0);
-                self.active = Some(Active::Drive {
-                    target: [at.x - off.x, at.y - off.y, h],
-                    phase: 0,
-                });
+                let stop = |n: [f64; 3]| {
+                    let off = level(h) * Vector3::new(n[0], n[1], 0.0);
+                    [at.x - off.x, at.y - off.y, h]
+                };
+                let mut target = stop(n);
+                let from_scene = r.source.is_some() && Some(n) != ctx.motion.defaults.nav_position;
+                if from_scene && !self.reachable_from(near, target, world, ctx) {
+                    // The situation's stop is for another robot's reach: use the mapping's default.
+                    self.notes.push(out_of_reach_note(
+                        &r,
+                        &format!("nav_position {n:?}"),
+                        &format!("{near} from the stop"),
+                    ));
+                    match ctx.motion.defaults.nav_position {
+                        Some(d) => target = stop(d),
+                        None => {
+                            self.log(
+                                world,
+                                "stays",
+                                format!("nav_position for {near} is out of reach: the base stays where it is"),
+                            );
+                            self.next_with(world, Some(&*ctx));
+                            return Ok(());
+                        }
+                    }
+                }
+                self.active = Some(Active::Drive { target, phase: 0 });
                 Ok(())
             }
             StepKind::Navigation => {
@@ -601,16 +635,19 @@ impl ActionRun {
                 Ok(())
             }
             StepKind::Bring | StepKind::Prepare | StepKind::Pick => {
-                let pose = match step.kind {
-                    StepKind::Prepare => self.named_pose(
-                        if world.held.is_some() {
-                            "carry"
-                        } else {
-                            "tuck"
-                        },
-                        world,
-                        ctx,
-                    )?,
+                let (pose, fallback) = match step.kind {
+                    StepKind::Prepare => (
+                        self.named_pose(
+                            if world.held.is_some() {
+                                "carry"
+                            } else {
+                                "tuck"
+                            },
+                            world,
+                            ctx,
+                        )?,
+                        None,
+                    ),
                     StepKind::Pick => {
                         if world.held.is_none() {
                             return Err("nothing in hand to lift".into());
@@ -618,14 +655,34 @@ impl ActionRun {
                         let h = step.number("height").unwrap_or(0.1);
                         let d = self.depart_direction(world, ctx);
                         let t = world.tool_pose();
-                        Isometry3::from_parts(
-                            Translation3::from(t.translation.vector + d * h),
-                            t.rotation,
+                        (
+                            Isometry3::from_parts(
+                                Translation3::from(t.translation.vector + d * h),
+                                t.rotation,
+                            ),
+                            None,
                         )
                     }
                     _ => self.bring_target(step, world, ctx)?,
                 };
-                let mut target = reach(world, ctx, &pose, 0.3)?;
+                let mut target = match (reach(world, ctx, &pose, 0.3), fallback) {
+                    (Ok(t), _) => t,
+                    (Err(e), None) => return Err(e),
+                    (Err(_), Some(f)) => {
+                        // The situation's pose is for another robot's kinematics: use the default.
+                        let t = reach(world, ctx, &f.pose, 0.3)?;
+                        if f.swap_plan {
+                            if let Some(plan) = self.plan.as_mut() {
+                                if let Some((pre, grasp, _)) = plan.fallback.take() {
+                                    plan.pre = pre;
+                                    plan.grasp = grasp;
+                                }
+                            }
+                        }
+                        self.notes.push(f.note);
+                        t
+                    }
+                };
                 if step.text("to") == Some("pre_grasp") {
                     let arm = current_arm(world, ctx);
                     if let Some(g) = world.robot.model.joint(&arm.gripper_joint) {
@@ -937,6 +994,49 @@ impl ActionRun {
         Ok(world.robot.base_pose() * local)
     }
 
+    /// Whether, with the base at `base`, the hand can reach where it works on `name`: the object FIND
+    /// found (its side facing the base, the tool level) or the asset (0.2 m above its top, as BRING
+    /// above does by default). The world's base is
+    /// moved for the test and put back.
+    fn reachable_from(
+        &self,
+        name: &str,
+        base: [f64; 3],
+        world: &mut World,
+        ctx: &Context<'_>,
+    ) -> bool {
+        let saved = world.robot.base;
+        world.robot.base = base;
+        let pose = if let Some(i) = self.found.filter(|&i| matches(world, i, name)) {
+            let c = world.object_center(i);
+            let d = Vector3::new(c.x - base[0], c.y - base[1], 0.0);
+            let yaw = if d.norm() > 1e-6 { yaw_of(d) } else { base[2] };
+            let s = world.objects[i].shape.size();
+            let side = level(yaw) * Vector3::x() * (s[0].min(s[1]) / 2.0);
+            Some(Isometry3::from_parts(
+                Translation3::from(c.coords - side),
+                level(yaw),
+            ))
+        } else {
+            world.asset(name).map(|a| {
+                let top = a.top_center();
+                let d = Vector3::new(top.x - base[0], top.y - base[1], 0.0);
+                let yaw = if d.norm() > 1e-6 { yaw_of(d) } else { base[2] };
+                let held_h = world
+                    .held
+                    .map(|h| world.objects[h.object].shape.height())
+                    .unwrap_or(0.0);
+                Isometry3::from_parts(
+                    Translation3::new(top.x, top.y, top.z + 0.2 + held_h / 2.0),
+                    level(yaw),
+                )
+            })
+        };
+        let ok = pose.is_some_and(|p| reach(world, ctx, &p, 0.3).is_ok());
+        world.robot.base = saved;
+        ok
+    }
+
     /// The situation of the object FIND found (when it matches `name`) or of the asset `name`, and the
     /// point `nav_position` is measured from (the object's centre, the asset's base).
     fn target_situation(
@@ -998,12 +1098,25 @@ impl ActionRun {
         // The approach direction is how the tool moves, not where it points: the tool faces the object
         // from the base (level), unless the situation's bring_orientation says otherwise.
         let toward = Vector3::new(c.x - b[0], c.y - b[1], 0.0);
-        let mut rot = level(if toward.norm() > 1e-6 {
+        let rot0 = level(if toward.norm() > 1e-6 {
             yaw_of(toward)
         } else {
             b[2]
         });
+        let mut rot = rot0;
         let grasp_at = c.coords - approach * depth;
+        let pre0 = Isometry3::from_parts(
+            Translation3::from(grasp_at - approach * ctx.motion.defaults.approach_distance),
+            rot0,
+        );
+        let grasp0 = Isometry3::from_parts(Translation3::from(grasp_at), rot0);
+        let fallback = r.bring.as_ref().map(|bp| {
+            (
+                pre0,
+                grasp0,
+                out_of_reach_note(&r, &bring_fields(bp), "pre-grasp pose"),
+            )
+        });
         let pre = match &r.bring {
             Some(bp) => {
                 let frame = bring_frame(
@@ -1018,10 +1131,7 @@ impl ActionRun {
                 let p = frame * Point3::from(Vector3::from(bp.position));
                 Isometry3::from_parts(Translation3::from(p.coords), rot)
             }
-            None => Isometry3::from_parts(
-                Translation3::from(grasp_at - approach * ctx.motion.defaults.approach_distance),
-                rot,
-            ),
+            None => pre0,
         };
         GraspPlan {
             object: i,
@@ -1030,6 +1140,7 @@ impl ActionRun {
             depth,
             pre,
             grasp: Isometry3::from_parts(Translation3::from(grasp_at), rot),
+            fallback,
         }
     }
 
@@ -1070,12 +1181,14 @@ impl ActionRun {
         r
     }
 
+    /// The tool pose a BRING step asks for, and the mapping's default pose to use instead when that pose
+    /// comes from the situation and IK cannot reach it.
     fn bring_target(
         &mut self,
         step: &Step,
         world: &mut World,
         ctx: &Context<'_>,
-    ) -> Result<Isometry3<f64>, String> {
+    ) -> Result<(Isometry3<f64>, Option<Fallback>), String> {
         let to = step.text("to").ok_or("BRING needs 'to'")?;
         let base = world.robot.base;
         match to {
@@ -1092,11 +1205,19 @@ impl ActionRun {
                     self.plan = Some(plan);
                 }
                 let plan = self.plan.as_ref().expect("just set");
-                Ok(if to == "pre_grasp" {
-                    plan.pre
-                } else {
-                    plan.grasp
-                })
+                let pick = |pre: Isometry3<f64>, grasp: Isometry3<f64>| {
+                    if to == "pre_grasp" {
+                        pre
+                    } else {
+                        grasp
+                    }
+                };
+                let fallback = plan.fallback.as_ref().map(|(pre, grasp, note)| Fallback {
+                    pose: pick(*pre, *grasp),
+                    note: note.clone(),
+                    swap_plan: true,
+                });
+                Ok((pick(plan.pre, plan.grasp), fallback))
             }
             "above" => {
                 let asset = step.text("asset").ok_or("BRING above needs 'asset'")?;
@@ -1108,17 +1229,29 @@ impl ActionRun {
                 let top = a.top_center();
                 let d = Vector3::new(top.x - base[0], top.y - base[1], 0.0);
                 let yaw = if d.norm() > 1e-6 { yaw_of(d) } else { base[2] };
-                if let Some(bp) = &r.bring {
-                    return Ok(bring_pose(bp, world, ctx, &top, yaw));
-                }
                 let held_h = world
                     .held
                     .map(|h| world.objects[h.object].shape.height())
                     .unwrap_or(0.0);
-                Ok(Isometry3::from_parts(
+                let default = Isometry3::from_parts(
                     Translation3::new(top.x, top.y, top.z + h + held_h / 2.0),
                     level(yaw),
-                ))
+                );
+                if let Some(bp) = &r.bring {
+                    return Ok((
+                        bring_pose(bp, world, ctx, &top, yaw),
+                        Some(Fallback {
+                            pose: default,
+                            note: out_of_reach_note(
+                                &r,
+                                &bring_fields(bp),
+                                &format!("pose above the {asset}"),
+                            ),
+                            swap_plan: false,
+                        }),
+                    ));
+                }
+                Ok((default, None))
             }
             "place" | "pre_place" => {
                 let asset = step.text("asset").ok_or("BRING to place needs 'asset'")?;
@@ -1143,22 +1276,30 @@ impl ActionRun {
                 );
                 let place = nearer(world, pose, 0.55);
                 if to == "place" {
-                    return Ok(place);
-                }
-                if let Some(bp) = &r.bring {
-                    return Ok(bring_pose(bp, world, ctx, &top, yaw));
+                    return Ok((place, None));
                 }
                 // Before the final motion along the attach direction.
                 let at = r.attach;
                 let dir = (level(base[2]) * Vector3::new(at[0], at[1], at[2])).normalize();
-                Ok(Isometry3::from_parts(
+                let default = Isometry3::from_parts(
                     Translation3::from(
                         place.translation.vector - dir * ctx.motion.defaults.attach_distance,
                     ),
                     place.rotation,
-                ))
+                );
+                if let Some(bp) = &r.bring {
+                    return Ok((
+                        bring_pose(bp, world, ctx, &top, yaw),
+                        Some(Fallback {
+                            pose: default,
+                            note: out_of_reach_note(&r, &bring_fields(bp), "pre-place pose"),
+                            swap_plan: false,
+                        }),
+                    ));
+                }
+                Ok((default, None))
             }
-            named => self.named_pose(named, world, ctx),
+            named => Ok((self.named_pose(named, world, ctx)?, None)),
         }
     }
 }
@@ -1201,6 +1342,26 @@ fn bring_pose(
         None => level(yaw),
     };
     Isometry3::from_parts(Translation3::from(p.coords), rot)
+}
+
+/// The situation fields a bring pose came from, for notes.
+fn bring_fields(bp: &BringPose) -> String {
+    match bp.orientation {
+        Some(q) => format!(
+            "bring_position {:?} / bring_orientation {:?}",
+            bp.position, q
+        ),
+        None => format!("bring_position {:?}", bp.position),
+    }
+}
+
+/// The note for a situation value this robot cannot reach (one wording per target and field, so a run
+/// records it once).
+fn out_of_reach_note(r: &Resolved, field: &str, what: &str) -> String {
+    format!(
+        "{}: {field} is out of this robot's reach (IK cannot reach the {what} it asks for); the mapping's default is used",
+        r.source.as_deref().unwrap_or("situation")
+    )
 }
 
 /// The hand whose tool the world grasps with now.
