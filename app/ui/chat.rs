@@ -466,6 +466,16 @@ impl BtApp {
             spawn_with_wake(provider, req, true, wake(ctx)),
             Purpose::Plan,
         ));
+        // A replay answers at once from its worker: waiting for it here (half a second at most) lets this
+        // frame take the reply in, so `--screenshot`, which steps the run on its second frame, steps
+        // version 1 and is not reset by a reply that comes later.
+        #[cfg(not(target_arch = "wasm32"))]
+        if let Some((call, _)) = &mut self.chat.call {
+            let until = std::time::Instant::now() + std::time::Duration::from_millis(500);
+            while !call.is_finished() && std::time::Instant::now() < until {
+                std::thread::sleep(std::time::Duration::from_millis(1));
+            }
+        }
     }
 
     /// The model settings (the settings window edits them; tests set a local server).
@@ -1084,6 +1094,12 @@ impl BtApp {
                 ui.label(egui::RichText::new(format!("You: {t}")).strong());
             }
             Entry::Model(t) => {
+                // The reply's prose (its reasoning before the code block) is shown as it is; the whole
+                // reply, dictionary included, folds out below it.
+                let prose = t.split("```").next().unwrap_or("").trim();
+                if !prose.is_empty() {
+                    ui.label(format!("Model: {prose}"));
+                }
                 egui::CollapsingHeader::new(format!("Model reply ({} characters)", t.len()))
                     .id_salt(("reply", i))
                     .default_open(false)
