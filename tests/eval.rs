@@ -620,3 +620,136 @@ fn light_and_camera_jitter_change_what_the_vlm_is_shown() {
     assert!(angle > 0.0 && angle < 2.9, "{angle}");
     assert!(d.summary["light"]["elevation_deg"].as_f64().is_some());
 }
+
+/// A whole chat completion with this text and a `usage` of `tokens` in total.
+fn completion_with_usage(text: &str, tokens: u64) -> Reply {
+    Reply::json(
+        200,
+        serde_json::json!({
+            "model": "test-model",
+            "choices": [{"index": 0, "message": {"role": "assistant", "content": text}, "finish_reason": "stop"}],
+            "usage": {"prompt_tokens": tokens - 10, "completion_tokens": 10, "total_tokens": tokens}
+        }),
+    )
+}
+
+#[test]
+fn tokens_are_summed_per_trial_and_the_token_budget_leaves_trials_for_later() {
+    let dir = temp_dir("tokens");
+    let plan = right_plan();
+    let server = TestServer::start(move |req, _| {
+        if req.last_message_text().contains("The instruction:") {
+            completion_with_usage(&plan, 100)
+        } else {
+            Reply::error(400, "only plans are asked in this test")
+        }
+    });
+    // The paper's placeholder for the node-definition file, in a prompts folder of ours.
+    let prompts = dir.join("prompts");
+    std::fs::create_dir_all(&prompts).unwrap();
+    for e in std::fs::read_dir(root().join("prompts")).unwrap().flatten() {
+        let text = std::fs::read_to_string(e.path()).unwrap();
+        let text = text.replace("{{node_definitions}}", "{{node_definitions_file}}");
+        std::fs::write(prompts.join(e.file_name()), text).unwrap();
+    }
+    // A case with its own actions file: the scene's with a comment line of ours on top.
+    let own = dir.join("own_actions.json5");
+    let scene_actions = std::fs::read_to_string(root().join("scenes/cafe/actions.json5")).unwrap();
+    std::fs::write(&own, format!("// EVAL-TEST OWN NODE FILE\n{scene_actions}")).unwrap();
+    let suite = suite_in(
+        &dir,
+        &format!(
+            "name = 'tokens'\nseed = 3\nperception = 'truth'\n\
+             [[case]]\nname = 'scene_file'\nscene = 'ROOT/scenes/cafe'\ntrials = 2\n\
+             instruction = 'Throw away all cups on the table. If a cup has liquid in it, pour the liquid into the bucket first.'\n\
+             [[case]]\nname = 'own_file'\nscene = 'ROOT/scenes/cafe'\ntrials = 1\nactions = '{}'\n\
+             instruction = 'Throw away all cups on the table. If a cup has liquid in it, pour the liquid into the bucket first.'\n",
+            own.display()
+        ),
+    );
+    let provider = Arc::new(Provider::openai(Endpoint::new(
+        &server.url(),
+        "test-model",
+        None,
+    )));
+    let src = ModelSource::Provider {
+        provider,
+        model: "test-model".into(),
+    };
+    let out = dir.join("run");
+    let mut opts = EvalOptions::new(&out);
+    opts.jobs = 1;
+    opts.concurrency = 1;
+    opts.prompts = Some(prompts.clone());
+    opts.temperature = 0.7;
+    opts.top_p = 0.9;
+    // 100 tokens a plan: the first two trials start under 150, the third finds the budget used up.
+    opts.max_total_tokens = Some(150);
+    let o = run_suite(&suite, &opts, &src, &quiet).unwrap();
+    assert!(o.errors.is_empty(), "{:?}", o.errors);
+    assert_eq!((o.ran, o.left), (2, 1));
+    assert_eq!(
+        server.count(),
+        2,
+        "no call starts once the budget is used up"
+    );
+    let tokens: Vec<Option<u64>> = o.records.iter().map(|r| r.tokens).collect();
+    assert_eq!(tokens, vec![Some(100), Some(100)]);
+    store::write_outputs(&out, &o.info, &o.records).unwrap();
+    let results: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    assert!(results.to_string().contains("\"tokens\":100"), "{results}");
+    // The same run without the budget finishes the trial left, and only that one.
+    opts.max_total_tokens = None;
+    let o = run_suite(&suite, &opts, &src, &quiet).unwrap();
+    assert_eq!((o.ran, o.skipped, o.left), (1, 2, 0));
+    assert_eq!(server.count(), 3);
+    // The plan requests: the sampling options, and NODE_DEFINITION_PLACEHOLDER as the raw file text (the
+    // scene's for the first case, the case's own for the second).
+    let text_of = |i: usize| {
+        let calls = server.calls();
+        let v = calls[i].json();
+        assert_eq!(v["temperature"], serde_json::json!(0.7));
+        assert_eq!(v["top_p"], serde_json::json!(0.9));
+        v["messages"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|m| m["content"].as_str().unwrap_or("").to_string())
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
+    let first = text_of(0);
+    assert!(first.contains(scene_actions.trim()), "{first}");
+    assert!(!first.contains("EVAL-TEST OWN NODE FILE"));
+    let third = text_of(2);
+    assert!(third.contains("// EVAL-TEST OWN NODE FILE"), "{third}");
+}
+
+#[test]
+fn eval_refuses_sampling_options_out_of_range() {
+    let dir = temp_dir("sampling");
+    std::fs::write(
+        dir.join("suite.toml"),
+        "name = 's'\n[[case]]\nname = 'c'\nscene = 'ROOT/scenes/cafe'\ninstruction = 'x'\n"
+            .replace("ROOT", &root().display().to_string()),
+    )
+    .unwrap();
+    for (opt, value) in [
+        ("--top-p", "0"),
+        ("--top-p", "1.5"),
+        ("--temperature", "-1"),
+    ] {
+        let arg = format!("{opt}={value}");
+        let o = Command::new(env!("CARGO_BIN_EXE_bt-builder"))
+            .current_dir(&dir)
+            .args(["eval", "suite.toml", "--out", "run", &arg])
+            .env_remove("OPENAI_API_KEY")
+            .env_remove("OPENAI_BASE_URL")
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{opt} {value}: {err}");
+        assert!(err.contains(opt), "{err}");
+    }
+}

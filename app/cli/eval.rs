@@ -47,6 +47,17 @@ pub struct EvalCommand {
     /// Model calls of the whole run; trials past it are left for a later run of the same command.
     #[arg(long)]
     pub max_model_calls: Option<u64>,
+    /// Tokens of the whole run, as the server reports them (`usage`): once the run's calls have used N,
+    /// no new model call starts, and the trials not finished are left for a later run of the same command.
+    #[arg(long, value_name = "N")]
+    pub max_total_tokens: Option<u64>,
+    /// Sampling temperature of the plan requests.
+    #[arg(long, default_value_t = crate::planner::DEFAULT_TEMPERATURE)]
+    pub temperature: f32,
+    /// Nucleus sampling (`top_p`) of the plan requests: only the most likely tokens whose probabilities
+    /// add up to P are drawn from.
+    #[arg(long, default_value_t = crate::planner::DEFAULT_TOP_P)]
+    pub top_p: f32,
     /// Tick limit per trial (a tick is 0.1 s of simulated time).
     #[arg(long, default_value_t = 20_000)]
     pub max_ticks: u64,
@@ -184,6 +195,9 @@ fn run_eval(c: &EvalCommand) -> i32 {
             return fail(e);
         }
     }
+    if let Err(e) = crate::planner::check_sampling(c.temperature, c.top_p) {
+        return fail(e);
+    }
     let src = match source(c.provider.as_deref()) {
         Ok(s) => s,
         Err(e) => return fail(e),
@@ -198,6 +212,9 @@ fn run_eval(c: &EvalCommand) -> i32 {
         jobs: c.jobs,
         concurrency: c.concurrency.max(1),
         max_model_calls: c.max_model_calls,
+        max_total_tokens: c.max_total_tokens,
+        temperature: c.temperature,
+        top_p: c.top_p,
         max_ticks: c.max_ticks,
         max_sim_time: c.max_sim_time,
         max_checks: c.max_checks,
@@ -238,7 +255,7 @@ fn run_eval(c: &EvalCommand) -> i32 {
         outcome.ran,
         outcome.skipped,
         if outcome.left > 0 {
-            format!(", {} left by the model-call budget", outcome.left)
+            format!(", {} left by the run's budget", outcome.left)
         } else {
             String::new()
         }

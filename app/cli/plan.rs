@@ -7,7 +7,10 @@
 use super::provider::{choose, Chosen};
 use super::{EXIT_FINDINGS, EXIT_OK, EXIT_UNREADABLE};
 use crate::model::{spawn, CallEvent};
-use crate::planner::{load_prompts, Conversation, Settings, TurnOutcome, Unverified};
+use crate::planner::{
+    check_sampling, load_prompts, node_definitions_file, plan_turn, Conversation, PlanResult,
+    PlanStop, Settings, Unverified,
+};
 use crate::scene::Scene;
 use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
@@ -107,18 +110,8 @@ pub fn run(a: &PlanArgs) -> i32 {
             return EXIT_UNREADABLE;
         }
     };
-    if !a.temperature.is_finite() || a.temperature < 0.0 {
-        eprintln!(
-            "bt-builder plan: --temperature must be a number from 0 up, not {}",
-            a.temperature
-        );
-        return EXIT_UNREADABLE;
-    }
-    if !(a.top_p > 0.0 && a.top_p <= 1.0) {
-        eprintln!(
-            "bt-builder plan: --top-p must be above 0 and at most 1, not {}",
-            a.top_p
-        );
+    if let Err(e) = check_sampling(a.temperature, a.top_p) {
+        eprintln!("bt-builder plan: {e}");
         return EXIT_UNREADABLE;
     }
     let settings = Settings {
@@ -129,21 +122,11 @@ pub fn run(a: &PlanArgs) -> i32 {
         top_p: a.top_p,
     };
     // The node-definition file's own text, for the paper's NODE_DEFINITION_PLACEHOLDER.
-    let actions_file = crate::scene::find_scene_files(&a.scene)
-        .ok()
-        .and_then(|f| std::fs::read_to_string(f.actions).ok());
+    let actions_file = node_definitions_file(&a.scene, None);
     let mut conv = Conversation::new(prompts, scene.environment, scene.actions, settings)
         .with_actions_file(actions_file);
-    let mut kept: Option<Box<Unverified>> = None;
-    let mut req = match conv.ask(&a.instruction, None) {
-        Ok(r) => r,
-        Err(e) => {
-            eprintln!("bt-builder plan: {e}");
-            return EXIT_UNREADABLE;
-        }
-    };
     let show = a.stream && std::io::stderr().is_terminal();
-    loop {
+    let call = |req| {
         eprintln!("asking {} ...", chosen.provider.describe());
         let reply = spawn(chosen.provider.clone(), req, a.stream).wait_with(|e| match e {
             CallEvent::Delta(d) if show => {
@@ -156,65 +139,58 @@ pub fn run(a: &PlanArgs) -> i32 {
         if show {
             eprintln!();
         }
-        let reply = match reply {
-            Ok(r) => r,
-            Err(e) => {
-                eprintln!("bt-builder plan: {e}");
+        reply
+    };
+    let on_rejected = |reason: &str, more: bool| {
+        eprintln!("the model's reply gave no usable tree:\n{reason}");
+        if more {
+            eprintln!("sending the reasons back to the model");
+        }
+    };
+    match plan_turn(&mut conv, &a.instruction, call, on_rejected) {
+        Err(PlanStop::Ask(e)) => {
+            eprintln!("bt-builder plan: {e}");
+            EXIT_UNREADABLE
+        }
+        Err(PlanStop::Call(e)) => {
+            eprintln!("bt-builder plan: {e}");
+            finish(&chosen, EXIT_UNREADABLE)
+        }
+        Ok(PlanResult::Accepted { mdsl, warnings, .. }) => {
+            for w in &warnings {
+                eprintln!("warning: {w}");
+            }
+            if !write_out(a.output.as_deref(), &mdsl, "verified tree") {
                 return finish(&chosen, EXIT_UNREADABLE);
             }
-        };
-        match conv.receive(&reply.text) {
-            TurnOutcome::Accepted { mdsl, warnings, .. } => {
-                for w in &warnings {
-                    eprintln!("warning: {w}");
-                }
-                if !write_out(a.output.as_deref(), &mdsl, "verified tree") {
-                    return finish(&chosen, EXIT_UNREADABLE);
-                }
-                return finish(&chosen, EXIT_OK);
+            finish(&chosen, EXIT_OK)
+        }
+        Ok(PlanResult::Failed {
+            newest_unverified: kept,
+            ..
+        }) => {
+            if a.feedback == 0 {
+                eprintln!("(--feedback N sends the reasons back to the model up to N times)");
             }
-            TurnOutcome::Rejected {
-                reason,
-                feedback,
-                unverified,
-            } => {
-                eprintln!("the model's reply gave no usable tree:\n{reason}");
-                if unverified.is_some() {
-                    kept = unverified;
-                }
-                match feedback {
-                    Some(f) => {
-                        eprintln!("sending the reasons back to the model");
-                        req = f;
+            match (&kept, a.keep_unverified) {
+                (Some(u), true) => {
+                    for f in &u.findings {
+                        eprintln!("{f}");
                     }
-                    None => {
-                        if a.feedback == 0 {
-                            eprintln!(
-                                "(--feedback N sends the reasons back to the model up to N times)"
-                            );
-                        }
-                        match (&kept, a.keep_unverified) {
-                            (Some(u), true) => {
-                                for f in &u.findings {
-                                    eprintln!("{f}");
-                                }
-                                if !write_out(
-                                    a.output.as_deref(),
-                                    &unverified_text(u),
-                                    "UNVERIFIED tree (fix the errors above by hand)",
-                                ) {
-                                    return finish(&chosen, EXIT_UNREADABLE);
-                                }
-                            }
-                            (Some(_), false) => eprintln!(
-                                "(the reply compiled: --keep-unverified writes its tree all the same, to fix by hand)"
-                            ),
-                            (None, _) => {}
-                        }
-                        return finish(&chosen, EXIT_FINDINGS);
+                    if !write_out(
+                        a.output.as_deref(),
+                        &unverified_text(u),
+                        "UNVERIFIED tree (fix the errors above by hand)",
+                    ) {
+                        return finish(&chosen, EXIT_UNREADABLE);
                     }
                 }
+                (Some(_), false) => eprintln!(
+                    "(the reply compiled: --keep-unverified writes its tree all the same, to fix by hand)"
+                ),
+                (None, _) => {}
             }
+            finish(&chosen, EXIT_FINDINGS)
         }
     }
 }

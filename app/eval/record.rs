@@ -135,7 +135,8 @@ pub struct TrialRecord {
     pub sim_time: f64,
     /// Model calls made (planning and visual checks).
     pub model_calls: u64,
-    /// Tokens, when the server reports them (this client does not read usage yet: always `null`).
+    /// Tokens used by the trial's model calls (planning and visual checks), summed from the `usage` the
+    /// server reported; `None` when no reply of the trial carried a count.
     pub tokens: Option<u64>,
     /// Why the run stopped early, or why planning failed.
     pub note: Option<String>,

@@ -11,7 +11,8 @@ use crate::exec::text_hash;
 use crate::format::mdsl;
 use crate::model::{spawn, ChatReply, ChatRequest, Provider, Recording};
 use crate::planner::{
-    load_prompts, Conversation, PromptPart, PromptSet, Settings, TurnOutcome, DEFAULT_RETRIES,
+    load_prompts, node_definitions_file, plan_turn, Conversation, PlanResult, PlanStop, PromptPart,
+    PromptSet, Settings, DEFAULT_RETRIES, DEFAULT_TEMPERATURE, DEFAULT_TOP_P,
 };
 use crate::render::OffscreenRenderer;
 use crate::scene::{Scene, Severity};
@@ -67,6 +68,13 @@ pub struct EvalOptions {
     pub concurrency: usize,
     /// Model calls of the whole run (trials past it are left for a later run).
     pub max_model_calls: Option<u64>,
+    /// Tokens of the whole run, as the server reports them: once the run's calls have used this many, no
+    /// new model call starts (trials past it are left for a later run, like `max_model_calls`).
+    pub max_total_tokens: Option<u64>,
+    /// Sampling temperature of the plan requests.
+    pub temperature: f32,
+    /// Nucleus sampling (`top_p`) of the plan requests.
+    pub top_p: f32,
     /// Tick limit per trial.
     pub max_ticks: u64,
     /// Simulated-time limit per trial, seconds.
@@ -93,6 +101,9 @@ impl EvalOptions {
             jobs: 0,
             concurrency: 4,
             max_model_calls: None,
+            max_total_tokens: None,
+            temperature: DEFAULT_TEMPERATURE,
+            top_p: DEFAULT_TOP_P,
             max_ticks: l.max_ticks,
             max_sim_time: l.max_sim_time,
             max_checks: l.max_model_calls,
@@ -111,7 +122,7 @@ pub struct EvalOutcome {
     pub ran: usize,
     /// Trials found finished and skipped.
     pub skipped: usize,
-    /// Trials left undone by the run's model-call budget.
+    /// Trials left undone by the run's budget (model calls or tokens).
     pub left: usize,
     /// Trials that could not be run (the model unreachable, a scene that cannot be built), with why.
     pub errors: Vec<String>,
@@ -128,6 +139,8 @@ struct Prepared {
     actions: ActionSet,
     experiment: Experiment,
     prompts: PromptSet,
+    /// The raw node-definition file (the case's `actions` or the scene's), for the prompt.
+    actions_file: Option<String>,
     prompts_hash: String,
     config_hash: String,
     setup: Setup,
@@ -216,6 +229,7 @@ fn prepare(case: &Case, opts: &EvalOptions) -> Result<Prepared, String> {
     }
     .map_err(at)?;
     let trials = opts.trials.unwrap_or(case.trials).max(1);
+    let actions_file = node_definitions_file(&case.scene, case.actions.as_deref());
     let config = serde_json::json!({
         "scene": case.scene.display().to_string(),
         "environment": scene.environment.to_json_string(),
@@ -227,6 +241,8 @@ fn prepare(case: &Case, opts: &EvalOptions) -> Result<Prepared, String> {
         "variations": case.variations,
         "tree": fixed.as_ref().map(|f| f.1.clone()),
         "feedback": case.feedback,
+        "node_definitions": actions_file,
+        "sampling": [f64::from(opts.temperature), f64::from(opts.top_p)],
         "limits": [opts.max_ticks as f64, opts.max_sim_time, opts.max_checks as f64],
     });
     Ok(Prepared {
@@ -239,6 +255,7 @@ fn prepare(case: &Case, opts: &EvalOptions) -> Result<Prepared, String> {
         actions: base.actions.as_ref().clone(),
         experiment,
         prompts,
+        actions_file,
         setup: base,
         fixed,
         spec,
@@ -355,7 +372,7 @@ impl Gate {
 
 /// Why a trial was not finished.
 enum Stop {
-    /// The run's model-call budget is used up: left for a later run.
+    /// The run's budget (model calls or tokens) is used up: left for a later run.
     Budget,
     /// It cannot be run: not stored, reported.
     Error(String),
@@ -366,17 +383,46 @@ struct Shared<'a> {
     opts: &'a EvalOptions,
     gate: Gate,
     calls: AtomicU64,
+    /// Tokens the run's calls used so far (as reported).
+    tokens: AtomicU64,
     budget_hit: AtomicBool,
 }
 
 impl Shared<'_> {
-    fn call(&self, provider: &Arc<Provider>, req: ChatRequest) -> Result<ChatReply, Stop> {
+    /// Lets one more model call start, or says why not: the run's model-call budget is used up, or its
+    /// calls have used the token budget.
+    fn admit(&self) -> Result<(), String> {
+        if let Some(max) = self.opts.max_total_tokens {
+            if self.tokens.load(Ordering::SeqCst) >= max {
+                self.budget_hit.store(true, Ordering::SeqCst);
+                return Err("the run's token budget is used up".into());
+            }
+        }
         if let Some(max) = self.opts.max_model_calls {
             if self.calls.fetch_add(1, Ordering::SeqCst) >= max {
                 self.budget_hit.store(true, Ordering::SeqCst);
-                return Err(Stop::Budget);
+                return Err("the run's model-call budget is used up".into());
             }
         }
+        Ok(())
+    }
+
+    /// Adds the tokens of the exchanges `log` gained since `seen` to the run's total.
+    fn account(&self, log: &Option<Arc<Mutex<Recording>>>, seen: &mut usize) {
+        if let Some(l) = log {
+            let l = lock(l);
+            let new = l.exchanges.get(*seen..).unwrap_or_default();
+            let n: u64 = new
+                .iter()
+                .filter_map(|e| e.reply.usage.and_then(|u| u.total()))
+                .sum();
+            *seen = l.exchanges.len();
+            self.tokens.fetch_add(n, Ordering::SeqCst);
+        }
+    }
+
+    fn call(&self, provider: &Arc<Provider>, req: ChatRequest) -> Result<ChatReply, Stop> {
+        self.admit().map_err(|_| Stop::Budget)?;
         self.gate
             .with(|| spawn(provider.clone(), req, false).wait())
             .map_err(|e| Stop::Error(format!("the model could not be asked: {e}")))
@@ -540,6 +586,7 @@ pub fn run_suite(
         opts,
         gate: Gate::new(opts.concurrency),
         calls: AtomicU64::new(0),
+        tokens: AtomicU64::new(0),
         budget_hit: AtomicBool::new(false),
     };
     let cores = std::thread::available_parallelism()
@@ -636,39 +683,38 @@ fn plan(
     provider: &Arc<Provider>,
     shared: &Shared,
     calls: &mut u64,
+    meter: &mut dyn FnMut(),
 ) -> Result<Result<Tree, (FailureClass, String)>, Stop> {
     let settings = Settings {
         retries: DEFAULT_RETRIES,
         feedback_rounds: p.case.feedback,
         auto_feedback: p.case.feedback > 0,
-        ..Settings::default()
+        temperature: shared.opts.temperature,
+        top_p: shared.opts.top_p,
     };
-    let mut conv = Conversation::new(p.prompts.clone(), env.clone(), p.actions.clone(), settings);
-    let mut req = conv
-        .ask(&p.case.instruction, None)
-        .map_err(|e| Stop::Error(e.to_string()))?;
-    loop {
+    let mut conv = Conversation::new(p.prompts.clone(), env.clone(), p.actions.clone(), settings)
+        .with_actions_file(p.actions_file.clone());
+    let call = |req| {
         *calls += 1;
-        let reply = shared.call(provider, req)?;
-        match conv.receive(&reply.text) {
-            TurnOutcome::Accepted { tree, .. } => return Ok(Ok(tree)),
-            TurnOutcome::Rejected {
-                reason,
-                feedback,
-                unverified,
-            } => match feedback {
-                Some(f) => req = f,
-                None => {
-                    // A reply that compiled and that only the verifier refused carries its tree.
-                    let class = if unverified.is_some() {
-                        FailureClass::VerifierErrors
-                    } else {
-                        FailureClass::NoTree
-                    };
-                    return Ok(Err((class, reason)));
-                }
-            },
+        let reply = shared.call(provider, req);
+        meter();
+        reply
+    };
+    match plan_turn(&mut conv, &p.case.instruction, call, |_, _| {}) {
+        Ok(PlanResult::Accepted { tree, .. }) => Ok(Ok(tree)),
+        Ok(PlanResult::Failed {
+            reason, unverified, ..
+        }) => {
+            // A reply that compiled and that only the verifier refused carries its tree.
+            let class = if unverified.is_some() {
+                FailureClass::VerifierErrors
+            } else {
+                FailureClass::NoTree
+            };
+            Ok(Err((class, reason)))
         }
+        Err(PlanStop::Ask(e)) => Err(Stop::Error(e.to_string())),
+        Err(PlanStop::Call(stop)) => Err(stop),
     }
 }
 
@@ -743,6 +789,8 @@ fn run_trial(
             })
             .unwrap_or_default()
     };
+    // How many of the log's exchanges have been added to the run's token total.
+    let mut seen = 0usize;
     // The tree: fixed, or planned afresh.
     let (tree, valid) = match &p.fixed {
         Some((tree, _, _)) => {
@@ -759,13 +807,15 @@ fn run_trial(
         }
         None => {
             let prov = recorded.as_ref().expect("checked: planning has a provider");
-            match plan(p, &drawn.environment, prov, shared, &mut calls)? {
+            let mut meter = || shared.account(&log, &mut seen);
+            match plan(p, &drawn.environment, prov, shared, &mut calls, &mut meter)? {
                 Ok(tree) => (tree, true),
                 Err((class, reason)) => {
                     record.failure = Some(class);
                     record.note = Some(reason);
                     record.model_calls = calls;
                     record.exchanges = take_exchanges(&log);
+                    record.tokens = trial_tokens(&record.exchanges);
                     return Ok(record);
                 }
             }
@@ -794,12 +844,9 @@ fn run_trial(
         let Some(prov) = recorded.as_ref() else {
             return Ok(false);
         };
-        if let Some(max) = shared.opts.max_model_calls {
-            if shared.calls.fetch_add(1, Ordering::SeqCst) >= max {
-                shared.budget_hit.store(true, Ordering::SeqCst);
-                stop = Some(Stop::Budget);
-                return Err("the run's model-call budget is used up".into());
-            }
+        if let Err(why) = shared.admit() {
+            stop = Some(Stop::Budget);
+            return Err(why);
         }
         if renderer.is_none() {
             *renderer =
@@ -814,6 +861,7 @@ fn run_trial(
         let out = shared
             .gate
             .with(|| crate::vision::ask_blocking(r, prov, &p.prompts, &shown));
+        shared.account(&log, &mut seen);
         match out {
             Ok((judgement, evidence)) => {
                 images.push(evidence.image_png.clone());
@@ -881,7 +929,16 @@ fn run_trial(
     };
     record.model_calls = calls;
     record.exchanges = take_exchanges(&log);
+    record.tokens = trial_tokens(&record.exchanges);
     Ok(record)
+}
+
+/// The tokens of a trial's exchanges as the server reported them; `None` when no reply carried a count.
+fn trial_tokens(exchanges: &[crate::model::Exchange]) -> Option<u64> {
+    exchanges
+        .iter()
+        .filter_map(|e| e.reply.usage.and_then(|u| u.total()))
+        .fold(None, |sum, n| Some(sum.unwrap_or(0) + n))
 }
 
 /// The trial's seed for `suite` and the options (seed of the first trial + k - 1), for tests and docs.

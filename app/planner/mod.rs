@@ -9,6 +9,8 @@
 //! - [`compile`]: MAIN_SEQUENCE wrapped into `root { selector { GoalCheck retry [N] { sequence { sequence
 //!   { MAIN_SEQUENCE } GoalCheck } } } }`.
 //! - [`Conversation`]: first turn, refinements, verification, automatic feedback, versions.
+//! - [`plan_turn`]: one planning turn run to its end with a caller-supplied model call (the CLI's
+//!   `plan` and `eval`), [`node_definitions_file`] and [`check_sampling`] beside it.
 //! - [`parse_visual_answer`]: the yes/no answer of a visual check.
 
 mod compile;
@@ -16,6 +18,7 @@ mod conversation;
 mod literal;
 pub mod prompts;
 mod reply;
+mod turn;
 mod visual;
 
 pub use compile::{compile, CompileError, DEFAULT_RETRIES, GOAL_CHECK};
@@ -31,6 +34,9 @@ pub use prompts::{
 #[cfg(not(target_arch = "wasm32"))]
 pub use prompts::{load_prompts, prompt_dir};
 pub use reply::{parse_reply, PlanReply, ReplyError};
+#[cfg(not(target_arch = "wasm32"))]
+pub use turn::node_definitions_file;
+pub use turn::{check_sampling, plan_turn, PlanResult, PlanStop};
 pub use visual::{parse_visual_answer, VisualAnswer};
 
 use crate::model::{Message, Part, Role};
