@@ -240,3 +240,59 @@ fn runaway_trees_stop_at_the_limit_that_bounds_them_with_a_reason() {
     let out = run.run_within(&Limits::ticks(30));
     assert_eq!((out.limit, out.ticks), (Some(Limit::Ticks(30)), 30));
 }
+
+/// The cafe scene with its cups' liquid swapped (when `swap`) and the second cup moved by `dy` along
+/// the table (towards the first when negative): the arrangements the variations draw.
+fn cafe_arranged(swap: bool, dy: f64) -> (Setup, bt_builder::tree::Tree) {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/cafe");
+    let scene = Scene::load_dir(dir).unwrap();
+    let text = std::fs::read_to_string(format!("{dir}/environment.json")).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let inst = &mut v["simulation"]["instances"];
+    if swap {
+        let a = inst["cup_1"]["hidden"].take();
+        let b = inst["cup_2"]["hidden"].take();
+        inst["cup_1"]["hidden"] = b;
+        inst["cup_2"]["hidden"] = a;
+    }
+    let y = inst["cup_2"]["position"][1].as_f64().unwrap();
+    inst["cup_2"]["position"][1] = serde_json::json!(y + dy);
+    let env = bt_builder::scene::Environment::from_json_str(&v.to_string()).unwrap();
+    let tree = mdsl::parse(&scene.tree("clear_cups").unwrap().text).unwrap();
+    (Setup::with_cafe_bot(env, scene.actions).unwrap(), tree)
+}
+
+/// Whichever cup holds the coffee, and wherever the second cup stands along the table, the shipped tree
+/// clears both into the trash with ground truth. (The arm used to carry the first cup low and far out,
+/// so turning the base towards the trash swept it through the second cup and knocked that to the floor.)
+#[test]
+fn cafe_tree_clears_both_cups_whichever_holds_the_coffee() {
+    for swap in [false, true] {
+        for dy in [-0.06, 0.0, 0.06] {
+            let (setup, tree) = cafe_arranged(swap, dy);
+            let mut run = SimRun::with_truth(&setup, &tree, 1).unwrap();
+            let out = run.run_to_end(20_000);
+            let events: Vec<String> = run
+                .sim_events()
+                .iter()
+                .map(|e| format!("{} {} {} {}", e.action, e.step, e.what, e.detail))
+                .collect();
+            assert_eq!(
+                out.root,
+                State::Succeeded,
+                "swap {swap} dy {dy}: {}",
+                events.join("\n")
+            );
+            let w = run.world();
+            let bin = w.asset("trash_can").unwrap();
+            for cup in ["cup_1", "cup_2"] {
+                let i = w.object_index(cup).unwrap();
+                assert!(
+                    w.is_inside(i, bin),
+                    "swap {swap} dy {dy}: {cup} is at {:?}, not in the trash can",
+                    w.object_pose(i).translation.vector
+                );
+            }
+        }
+    }
+}
