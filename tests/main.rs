@@ -32,6 +32,7 @@ mod support;
 mod ui_app;
 mod ui_chat;
 mod ui_graph;
+mod ui_layout;
 mod ui_web;
 mod verify;
 mod verify_paper;

@@ -33,6 +33,9 @@ pub struct Cli {
     /// Open the app, render a few frames of the demo, save a screenshot of the whole window here, exit.
     #[arg(long, value_name = "FILE.png")]
     pub screenshot: Option<PathBuf>,
+    /// With --screenshot: also write the screen rectangles of each panel and graph node (JSON, pixels).
+    #[arg(long, value_name = "FILE.json", requires = "screenshot")]
+    pub layout: Option<PathBuf>,
     /// Open this scene folder in the app instead of the built-in cafe demo.
     #[arg(long, value_name = "DIR")]
     pub scene: Option<PathBuf>,
@@ -262,6 +265,7 @@ pub fn main() -> i32 {
                 scene: cli.scene,
                 tree: cli.tree,
                 screenshot: cli.screenshot,
+                layout: cli.layout,
                 first_launch_demo: true,
             };
             match crate::ui::run_native(start) {

@@ -44,6 +44,8 @@ pub struct StartOptions {
     pub tree: Option<PathBuf>,
     /// Take a screenshot of the whole window after a few frames, save it here, and exit.
     pub screenshot: Option<PathBuf>,
+    /// With `screenshot`: also write where each panel and graph node was drawn (JSON, physical pixels).
+    pub layout: Option<PathBuf>,
     /// Do not restore or write the autosaved session (tests, screenshots).
     pub no_session: bool,
     /// On a first launch (no session restored) on the built-in cafe demo, replay the shipped recording
@@ -132,6 +134,10 @@ impl BtApp {
             }
             None => false,
         };
+        if start.screenshot.is_some() {
+            // A screenshot shows the first launch: no panel sizes or graph view from an earlier run.
+            cc.egui_ctx.memory_mut(|m| *m = egui::Memory::default());
+        }
         Self::with_gpu(has_gpu, start)
     }
 
@@ -1042,7 +1048,7 @@ impl BtApp {
         };
         let selected = self.graph.selected();
         let mut edit = None;
-        egui::Panel::right("inspector").resizable(true).default_size(300.0).show(ui, |ui| {
+        egui::Panel::right("inspector").resizable(true).default_size(230.0).show(ui, |ui| {
             ui.heading("Inspector");
             match selected {
                 Some(id) => edit = super::inspector::show(ui, self.doc.tree(), id, &self.doc.scene).map(|c| (id, c)),
@@ -1108,6 +1114,40 @@ impl BtApp {
         self.open_dropped(dropped, ctx);
     }
 
+    /// Where the panels and the graph's nodes were drawn this frame, in physical pixels, as
+    /// `{"window": [w, h], "panels": {name: [x0, y0, x1, y1] or null}, "nodes": [..]}` (`--layout`).
+    /// "graph" is the graph's canvas (without its inspector); "chat" is null while the Scene tab shows.
+    #[cfg_attr(target_arch = "wasm32", allow(dead_code))]
+    fn layout_report(&self, ctx: &egui::Context, window: [usize; 2]) -> serde_json::Value {
+        let ppp = ctx.pixels_per_point();
+        let px = |r: egui::Rect| [r.min.x * ppp, r.min.y * ppp, r.max.x * ppp, r.max.y * ppp];
+        let mut panels = serde_json::Map::new();
+        panels.insert(
+            "graph".into(),
+            serde_json::json!(self.graph.view_rect().map(px)),
+        );
+        for name in ["text", "viewport", "chat"] {
+            let r: Option<egui::Rect> = ctx
+                .data(|d| d.get_temp(egui::Id::new(("bt_panel_rect", name))))
+                .flatten();
+            panels.insert(name.into(), serde_json::json!(r.map(px)));
+        }
+        let nodes: Vec<serde_json::Value> = self
+            .graph
+            .nodes_on_screen()
+            .into_iter()
+            .map(|n| {
+                serde_json::json!({
+                    "id": n.id.0,
+                    "label": n.label,
+                    "rect": px(n.rect),
+                    "label_px": n.label_size * ppp,
+                })
+            })
+            .collect();
+        serde_json::json!({ "window": window, "panels": panels, "nodes": nodes })
+    }
+
     fn screenshot(&mut self, ctx: &egui::Context) {
         let Some(path) = self.start.screenshot.clone() else {
             return;
@@ -1141,6 +1181,14 @@ impl BtApp {
                     Ok(()) => println!("wrote {} ({w}x{h})", path.display()),
                     Err(e) => eprintln!("{}: {e}", path.display()),
                 }
+                if let Some(out) = &self.start.layout {
+                    let text = self.layout_report(ctx, [w, h]).to_string();
+                    let tmp = out.with_extension("json.tmp");
+                    match std::fs::write(&tmp, text).and_then(|()| std::fs::rename(&tmp, out)) {
+                        Ok(()) => println!("wrote {}", out.display()),
+                        Err(e) => eprintln!("{}: {e}", out.display()),
+                    }
+                }
             }
             #[cfg(target_arch = "wasm32")]
             let _ = (&path, image);
@@ -1148,6 +1196,14 @@ impl BtApp {
         }
         ctx.request_repaint();
     }
+}
+
+/// Remembers where a panel (the `ui` it gives its content) is this frame, or that it is not shown,
+/// for [`BtApp::layout_report`].
+fn note_panel(ui: &egui::Ui, name: &'static str, shown: bool) {
+    let rect = shown.then(|| ui.max_rect());
+    ui.ctx()
+        .data_mut(|d| d.insert_temp(egui::Id::new(("bt_panel_rect", name)), rect));
 }
 
 /// Whether `p` is a scene file rather than a tree: a `.json5` node-definition file, or a `.json` file that
@@ -1180,6 +1236,10 @@ fn load_scene(dir: &std::path::Path) -> Result<Scene, String> {
 }
 
 impl eframe::App for BtApp {
+    fn persist_egui_memory(&self) -> bool {
+        self.start.screenshot.is_none()
+    }
+
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         let ctx = ui.ctx().clone();
         self.frames_drawn += 1;
@@ -1237,17 +1297,26 @@ impl eframe::App for BtApp {
         egui::Panel::left("left")
             .resizable(true)
             .default_size(330.0)
-            .show(ui, |ui| self.left_panel(ui));
+            .show(ui, |ui| {
+                note_panel(ui, "chat", self.left == LeftTab::Chat);
+                self.left_panel(ui)
+            });
         egui::Panel::right("text")
             .resizable(true)
             .default_size(420.0)
-            .show(ui, |ui| self.text_panel(ui));
+            .show(ui, |ui| {
+                note_panel(ui, "text", true);
+                self.text_panel(ui)
+            });
         egui::CentralPanel::default().show(ui, |ui| {
             egui::Panel::bottom("graph")
                 .resizable(true)
-                .default_size(ui.available_height() * 0.5)
+                .default_size(ui.available_height() * 0.6)
                 .show(ui, |ui| self.graph_panel(ui));
-            egui::CentralPanel::no_frame().show(ui, |ui| self.viewport(ui));
+            egui::CentralPanel::no_frame().show(ui, |ui| {
+                note_panel(ui, "viewport", true);
+                self.viewport(ui)
+            });
         });
         self.autosave(now);
         self.screenshot(&ctx);

@@ -52,7 +52,16 @@ pub fn drop_target(
                 return None;
             }
             let i = tree.children(parent).iter().position(|&c| c == t)?;
-            let right = pos.x > rects[&t].center().x;
+            // Children side by side: before or after by the half hit; stacked in a column: by height.
+            let kids = tree.children(parent);
+            let column = kids.len() > 1
+                && matches!((rects.get(&kids[0]), rects.get(&kids[1])), (Some(a), Some(b)) if b.top() >= a.bottom());
+            let r = rects[&t];
+            let right = if column {
+                pos.y > r.center().y
+            } else {
+                pos.x > r.center().x
+            };
             Some((parent, i + usize::from(right)))
         }
         None => gap_target(tree, rects, pos, &outside),

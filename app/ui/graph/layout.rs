@@ -5,7 +5,7 @@
 use crate::tree::{NodeId, Tree};
 use egui::{Pos2, Rect, Vec2};
 use std::collections::hash_map::DefaultHasher;
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::hash::{Hash, Hasher};
 
 /// Horizontal space between neighbouring subtrees, in canvas units (points at zoom 1).
@@ -166,4 +166,294 @@ pub fn signature(tree: &Tree) -> u64 {
         format!("{:?}{:?}", n.kind, n.attrs).hash(&mut h);
     }
     h.finish()
+}
+
+/// Space between a stacked child's left edge and its parent's left edge, in canvas units.
+pub const INDENT: f32 = 26.0;
+/// Vertical space between stacked children (and between a parent and its first stacked child).
+pub const STACK_GAP: f32 = 5.0;
+/// Vertical space between a parent and its children laid side by side, in the compact layout.
+pub const ROW_GAP: f32 = 24.0;
+
+/// A layout chosen to fit a view: each node's rectangle in canvas coordinates, and which nodes have
+/// their children stacked (a vertical, indented list) instead of side by side.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Arranged {
+    /// Every node's rectangle.
+    pub rects: HashMap<NodeId, Rect>,
+    /// Nodes whose children are stacked below them, indented.
+    pub stacked: HashSet<NodeId>,
+}
+
+/// Lays the tree out with the children of the `stacked` nodes in an indented column below them and
+/// every other node's children side by side below it (parent centred over them), roots side by side.
+///
+/// Unlike [`tidy_layout`] each subtree is a self-contained block, so the two arrangements mix freely.
+pub fn arranged_layout(
+    tree: &Tree,
+    size: &dyn Fn(NodeId) -> Vec2,
+    stacked: &HashSet<NodeId>,
+) -> HashMap<NodeId, Rect> {
+    let roots = ordered_roots(tree);
+    let mut blocks: HashMap<NodeId, Vec2> = HashMap::new();
+    for &r in &roots {
+        block_size(tree, r, size, stacked, &mut blocks);
+    }
+    let mut out = HashMap::new();
+    let mut left = 0.0;
+    for &r in &roots {
+        let Some(b) = blocks.get(&r).copied() else {
+            continue;
+        };
+        place_block(
+            tree,
+            r,
+            Pos2::new(left, 0.0),
+            size,
+            stacked,
+            &blocks,
+            &mut out,
+        );
+        left += b.x + ROOT_GAP;
+    }
+    out
+}
+
+fn block_size(
+    tree: &Tree,
+    id: NodeId,
+    size: &dyn Fn(NodeId) -> Vec2,
+    stacked: &HashSet<NodeId>,
+    blocks: &mut HashMap<NodeId, Vec2>,
+) -> Option<Vec2> {
+    tree.get(id)?;
+    let own = size(id);
+    let kids: Vec<Vec2> = tree
+        .children(id)
+        .iter()
+        .filter_map(|&c| block_size(tree, c, size, stacked, blocks))
+        .collect();
+    let b = if kids.is_empty() {
+        own
+    } else if stacked.contains(&id) {
+        let w = kids.iter().map(|k| k.x).fold(0.0, f32::max) + INDENT;
+        let h: f32 = kids.iter().map(|k| k.y + STACK_GAP).sum();
+        Vec2::new(own.x.max(w), own.y + h)
+    } else {
+        let w = kids.iter().map(|k| k.x).sum::<f32>() + H_GAP * (kids.len() - 1) as f32;
+        let h = kids.iter().map(|k| k.y).fold(0.0, f32::max);
+        Vec2::new(own.x.max(w), own.y + ROW_GAP + h)
+    };
+    blocks.insert(id, b);
+    Some(b)
+}
+
+/// Places the block of `id` with its top-left corner at `at`; returns the node's centre x.
+fn place_block(
+    tree: &Tree,
+    id: NodeId,
+    at: Pos2,
+    size: &dyn Fn(NodeId) -> Vec2,
+    stacked: &HashSet<NodeId>,
+    blocks: &HashMap<NodeId, Vec2>,
+    out: &mut HashMap<NodeId, Rect>,
+) -> f32 {
+    let own = size(id);
+    let width = blocks.get(&id).map_or(own.x, |b| b.x);
+    let kids: Vec<(NodeId, Vec2)> = tree
+        .children(id)
+        .iter()
+        .filter_map(|&c| blocks.get(&c).map(|b| (c, *b)))
+        .collect();
+    if stacked.contains(&id) && !kids.is_empty() {
+        out.insert(id, Rect::from_min_size(at, own));
+        let mut y = at.y + own.y + STACK_GAP;
+        for (c, b) in kids {
+            place_block(
+                tree,
+                c,
+                Pos2::new(at.x + INDENT, y),
+                size,
+                stacked,
+                blocks,
+                out,
+            );
+            y += b.y + STACK_GAP;
+        }
+        return at.x + own.x / 2.0;
+    }
+    let block: f32 = if kids.is_empty() {
+        0.0
+    } else {
+        kids.iter().map(|(_, b)| b.x).sum::<f32>() + H_GAP * (kids.len() - 1) as f32
+    };
+    let mut x = at.x + (width - block) / 2.0;
+    let top = at.y + own.y + ROW_GAP;
+    let mut centres = Vec::new();
+    for (c, b) in kids {
+        centres.push(place_block(
+            tree,
+            c,
+            Pos2::new(x, top),
+            size,
+            stacked,
+            blocks,
+            out,
+        ));
+        x += b.x + H_GAP;
+    }
+    let cx = match (centres.first(), centres.last()) {
+        (Some(a), Some(b)) => ((a + b) / 2.0).clamp(at.x + own.x / 2.0, at.x + width - own.x / 2.0),
+        _ => at.x + width / 2.0,
+    };
+    out.insert(
+        id,
+        Rect::from_min_size(Pos2::new(cx - own.x / 2.0, at.y), own),
+    );
+    cx
+}
+
+/// Chooses which nodes to stack so the tree fits a view of `avail` points at the largest zoom.
+///
+/// For every subtree it keeps the Pareto-best block sizes (width against height) over the choices
+/// "children side by side" and "children stacked", so the choice is exact up to [`OPTION_CAP`] sizes
+/// per subtree. Of the arrangements whose fit zoom reaches `enough` (or the best one if none does)
+/// it takes the one with the fewest stacked nodes: the classic top-down tree whenever it fits.
+/// Run it when the tree or the view size changes, not every frame.
+pub fn fit_layout(
+    tree: &Tree,
+    size: &dyn Fn(NodeId) -> Vec2,
+    avail: Vec2,
+    margin: f32,
+    enough: f32,
+) -> Arranged {
+    let mut whole = vec![Choice {
+        size: Vec2::new(-ROOT_GAP, 0.0),
+        stacked: Vec::new(),
+    }];
+    for r in ordered_roots(tree) {
+        if tree.get(r).is_none() {
+            continue;
+        }
+        let opts = choices(tree, r, size);
+        whole = combine(&whole, &opts, |a, b| {
+            Vec2::new(a.x + ROOT_GAP + b.x, a.y.max(b.y))
+        });
+    }
+    let score = |c: &Choice| {
+        let b = c.size.max(Vec2::ZERO) + Vec2::splat(2.0 * margin);
+        (avail.x / b.x).min(avail.y / b.y).min(enough)
+    };
+    let best = whole.iter().map(score).fold(f32::NEG_INFINITY, f32::max);
+    let pick = whole
+        .iter()
+        .filter(|c| score(c) >= best - 1e-4)
+        .min_by_key(|c| c.stacked.len());
+    let stacked: HashSet<NodeId> = pick
+        .map(|c| c.stacked.iter().copied().collect())
+        .unwrap_or_default();
+    Arranged {
+        rects: arranged_layout(tree, size, &stacked),
+        stacked,
+    }
+}
+
+/// How many block sizes [`fit_layout`] keeps per subtree.
+pub const OPTION_CAP: usize = 24;
+
+/// One way to arrange a subtree: its block size and the nodes stacked in it.
+#[derive(Debug, Clone)]
+struct Choice {
+    size: Vec2,
+    stacked: Vec<NodeId>,
+}
+
+/// The Pareto-best arrangements of the subtree of `id` (narrowest first).
+fn choices(tree: &Tree, id: NodeId, size: &dyn Fn(NodeId) -> Vec2) -> Vec<Choice> {
+    let own = size(id);
+    let kids: Vec<Vec<Choice>> = tree
+        .children(id)
+        .iter()
+        .filter(|&&c| tree.get(c).is_some())
+        .map(|&c| choices(tree, c, size))
+        .collect();
+    if kids.is_empty() {
+        return vec![Choice {
+            size: own,
+            stacked: Vec::new(),
+        }];
+    }
+    let mut across = vec![Choice {
+        size: Vec2::new(-H_GAP, 0.0),
+        stacked: Vec::new(),
+    }];
+    let mut column = vec![Choice {
+        size: Vec2::ZERO,
+        stacked: Vec::new(),
+    }];
+    for k in &kids {
+        across = combine(&across, k, |a, b| {
+            Vec2::new(a.x + H_GAP + b.x, a.y.max(b.y))
+        });
+        column = combine(&column, k, |a, b| {
+            Vec2::new(a.x.max(b.x), a.y + STACK_GAP + b.y)
+        });
+    }
+    let mut all: Vec<Choice> = across
+        .into_iter()
+        .map(|c| Choice {
+            size: Vec2::new(own.x.max(c.size.x), own.y + ROW_GAP + c.size.y),
+            stacked: c.stacked,
+        })
+        .collect();
+    all.extend(column.into_iter().map(|mut c| {
+        c.stacked.push(id);
+        Choice {
+            size: Vec2::new(own.x.max(INDENT + c.size.x), own.y + c.size.y),
+            stacked: c.stacked,
+        }
+    }));
+    pareto(all)
+}
+
+/// Every pairing of an arrangement from `a` with one from `b`, sized by `join`, Pareto-pruned.
+fn combine(a: &[Choice], b: &[Choice], join: impl Fn(Vec2, Vec2) -> Vec2) -> Vec<Choice> {
+    let mut out = Vec::with_capacity(a.len() * b.len());
+    for x in a {
+        for y in b {
+            let mut stacked = x.stacked.clone();
+            stacked.extend_from_slice(&y.stacked);
+            out.push(Choice {
+                size: join(x.size, y.size),
+                stacked,
+            });
+        }
+    }
+    pareto(out)
+}
+
+/// Keeps the arrangements no other one beats in both width and height (ties: fewer stacked nodes),
+/// thinned evenly to [`OPTION_CAP`], narrowest first.
+fn pareto(mut all: Vec<Choice>) -> Vec<Choice> {
+    all.sort_by(|p, q| {
+        p.size
+            .x
+            .total_cmp(&q.size.x)
+            .then(p.size.y.total_cmp(&q.size.y))
+            .then(p.stacked.len().cmp(&q.stacked.len()))
+    });
+    let mut front: Vec<Choice> = Vec::new();
+    for c in all {
+        if front.last().is_none_or(|l| c.size.y < l.size.y - 1e-3) {
+            front.push(c);
+        }
+    }
+    if front.len() > OPTION_CAP {
+        let n = front.len();
+        let keep: Vec<usize> = (0..OPTION_CAP)
+            .map(|i| i * (n - 1) / (OPTION_CAP - 1))
+            .collect();
+        front = keep.into_iter().map(|i| front[i].clone()).collect();
+    }
+    front
 }

@@ -32,10 +32,11 @@ const CHANGED: Color32 = Color32::from_rgb(220, 20, 20);
 const BREAKPOINT: Color32 = Color32::from_rgb(200, 20, 30);
 const WARNING: Color32 = Color32::from_rgb(255, 152, 0);
 
-const TITLE_SIZE: f32 = 14.0;
+/// Font size of a node's first line at zoom 1, in points.
+pub(super) const TITLE_SIZE: f32 = 14.0;
 const DETAIL_SIZE: f32 = 11.5;
 const ATTR_SIZE: f32 = 10.5;
-const PAD: Vec2 = Vec2::new(10.0, 6.0);
+const PAD: Vec2 = Vec2::new(9.0, 4.0);
 const LINE_GAP: f32 = 2.0;
 const MIN_WIDTH: f32 = 56.0;
 
@@ -312,6 +313,49 @@ fn args_text(c: &Call) -> Option<String> {
         None
     } else {
         let args: Vec<String> = c.args.iter().map(|a| a.to_string()).collect();
-        Some(args.join(", "))
+        Some(wrap_words(&args.join(", "), DETAIL_LINE))
+    }
+}
+
+/// Longest line of call arguments, in characters (the font is monospaced), before it wraps.
+const DETAIL_LINE: usize = 48;
+
+/// Breaks `text` into lines of at most `max` characters at spaces (a longer word keeps its own line),
+/// so long arguments make a taller box instead of a very wide one.
+fn wrap_words(text: &str, max: usize) -> String {
+    let mut out = String::new();
+    let mut line = 0usize;
+    for word in text.split(' ') {
+        let n = word.chars().count();
+        if line > 0 && line + 1 + n > max {
+            out.push('\n');
+            line = 0;
+        } else if line > 0 {
+            out.push(' ');
+            line += 1;
+        }
+        out.push_str(word);
+        line += n;
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::wrap_words;
+
+    #[test]
+    fn long_arguments_wrap_at_spaces() {
+        let w = wrap_words("\"there are no cups on the table\", \"table_area\"", 30);
+        assert!(w.lines().all(|l| l.chars().count() <= 30), "{w}");
+        assert_eq!(
+            w.replace('\n', " "),
+            "\"there are no cups on the table\", \"table_area\""
+        );
+        assert_eq!(wrap_words("a, b", 30), "a, b");
+        assert_eq!(
+            wrap_words("averyveryverylongword x", 5),
+            "averyveryverylongword\nx"
+        );
     }
 }

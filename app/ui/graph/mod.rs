@@ -15,7 +15,7 @@ mod layout;
 mod look;
 
 pub use edit::{can_take_child, change_kinds, drop_target, wrap_kinds};
-pub use layout::{ordered_roots, signature, tidy_layout};
+pub use layout::{arranged_layout, fit_layout, ordered_roots, signature, tidy_layout, Arranged};
 pub use look::{state_color, Look, Outline, FAILED, IDLE, RUNNING, SUCCEEDED};
 
 use crate::exec::State;
@@ -114,12 +114,35 @@ impl Transform {
 
 static NEXT_VIEW: AtomicU64 = AtomicU64::new(0);
 
+/// The smallest label the fitted view draws, in physical pixels: fitting never zooms out further.
+pub const MIN_LABEL_PX: f32 = 12.0;
+
+/// Space kept around the tree when it is fitted to the view, in canvas units.
+const FIT_MARGIN: f32 = 6.0;
+
+/// One node as drawn on screen (see [`GraphEditor::nodes_on_screen`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct NodeOnScreen {
+    /// The tree node.
+    pub id: NodeId,
+    /// Its first line of text (keyword or call name).
+    pub label: String,
+    /// Its box, in screen points.
+    pub rect: Rect,
+    /// The label's font size, in screen points (times pixels-per-point for physical pixels).
+    pub label_size: f32,
+}
+
 /// The graph editor widget: keeps the egui_graphs view graph, the layout and the selection between frames.
 pub struct GraphEditor {
     graph: Graph<Look>,
     view_id: String,
     signature: Option<u64>,
     rects: HashMap<NodeId, Rect>,
+    sizes: HashMap<NodeId, Vec2>,
+    stacked: HashSet<NodeId>,
+    laid_for: Option<Vec2>,
+    view_rect: Option<Rect>,
     selected: Option<NodeId>,
     fit_pending: bool,
     layout_frozen: bool,
@@ -143,6 +166,10 @@ impl GraphEditor {
             view_id: format!("bt_graph_editor_{n}"),
             signature: None,
             rects: HashMap::new(),
+            sizes: HashMap::new(),
+            stacked: HashSet::new(),
+            laid_for: None,
+            view_rect: None,
             selected: None,
             fit_pending: true,
             layout_frozen: false,
@@ -173,6 +200,34 @@ impl GraphEditor {
         self.rects.get(&id).map(|r| t.rect_to_screen(*r))
     }
 
+    /// The graph's canvas on screen (where nodes can be seen), as of the last frame.
+    pub fn view_rect(&self) -> Option<Rect> {
+        self.view_rect
+    }
+
+    /// Every node as drawn in the last frame: screen rectangle and label size (both in points).
+    pub fn nodes_on_screen(&self) -> Vec<NodeOnScreen> {
+        let Some(t) = self.transform else {
+            return Vec::new();
+        };
+        let mut out: Vec<NodeOnScreen> = self
+            .graph
+            .nodes_iter()
+            .filter_map(|(_, n)| {
+                let look = n.payload();
+                let r = self.rects.get(&look.id)?;
+                Some(NodeOnScreen {
+                    id: look.id,
+                    label: look.title.clone(),
+                    rect: t.rect_to_screen(*r),
+                    label_size: look::TITLE_SIZE * t.zoom,
+                })
+            })
+            .collect();
+        out.sort_by_key(|n| n.id);
+        out
+    }
+
     /// The node drawn at screen position `pos`, as of the last frame.
     pub fn node_at(&self, pos: Pos2) -> Option<NodeId> {
         let t = self.transform?;
@@ -195,7 +250,8 @@ impl GraphEditor {
             l.measure(ctx);
             looks.insert(id, l);
         }
-        self.rects = tidy_layout(tree, |id| looks.get(&id).map_or(Vec2::ZERO, |l| l.size));
+        self.sizes = looks.iter().map(|(id, l)| (*id, l.size)).collect();
+        self.laid_for = None;
 
         let existing: HashMap<NodeId, _> = self
             .graph
@@ -227,26 +283,34 @@ impl GraphEditor {
             };
             index.insert(id, idx);
         }
-        for &id in &order {
-            for c in tree.children(id) {
-                if let (Some(&a), Some(&b)) = (index.get(&id), index.get(c)) {
-                    let e = self.graph.add_edge_with_label(a, b, (), String::new());
-                    if let Some(e) = self.graph.edge_mut(e) {
-                        e.display_mut().tip_size = 0.0;
-                        e.display_mut().width = 1.5;
-                    }
-                }
-            }
-        }
+        // Edges are drawn by this module (elbows for stacked children), not by egui_graphs.
+        let _ = index;
+    }
+
+    /// Lays the tree out for a view of `avail` points: side by side where that fits, children stacked
+    /// in indented columns where the tree would otherwise be too wide (see [`fit_layout`]).
+    fn relayout(&mut self, tree: &Tree, avail: Vec2) {
+        let sizes = &self.sizes;
+        let size = |id: NodeId| sizes.get(&id).copied().unwrap_or(Vec2::ZERO);
+        let arranged = fit_layout(tree, &size, avail, FIT_MARGIN, 1.0);
+        self.rects = arranged.rects;
+        self.stacked = arranged.stacked;
+        self.laid_for = Some(avail);
     }
 
     /// The zoom and pan (relative to the widget) that show the whole layout in a widget of `size`.
-    fn fit_transform(&self, size: Vec2) -> Option<(f32, Vec2)> {
+    ///
+    /// The zoom never goes below the one that draws labels [`MIN_LABEL_PX`] physical pixels tall: a
+    /// tree too big for that is shown from its top-left corner (pan to see the rest).
+    fn fit_transform(&self, size: Vec2, pixels_per_point: f32) -> Option<(f32, Vec2)> {
         let bounds = self.rects.values().copied().reduce(|a, b| a.union(b))?;
-        let bounds = bounds.expand(24.0);
-        let zoom = (size.x / bounds.width())
-            .min(size.y / bounds.height())
-            .clamp(0.1, 1.25);
+        let bounds = bounds.expand(FIT_MARGIN);
+        let legible = MIN_LABEL_PX / (look::TITLE_SIZE * pixels_per_point.max(0.1));
+        let fit = (size.x / bounds.width()).min(size.y / bounds.height());
+        if fit < legible {
+            return Some((legible, -bounds.min.to_vec2() * legible));
+        }
+        let zoom = fit.min(1.25);
         Some((zoom, size / 2.0 - bounds.center().to_vec2() * zoom))
     }
 
@@ -260,6 +324,16 @@ impl GraphEditor {
             self.rebuild(ui.ctx(), tree);
             self.signature = Some(sig);
         }
+        // On load, on a structural change and when the view is resized: lay out for the view's size.
+        let avail = ui.available_size();
+        let resized = self
+            .laid_for
+            .is_some_and(|s| (s - avail).abs().max_elem() > 0.5);
+        if self.laid_for.is_none() || resized {
+            self.relayout(tree, avail);
+        }
+        // A structural edit re-lays out without moving the view; a resize refits.
+        self.fit_pending |= resized;
         let live = |id: &Option<NodeId>| id.filter(|&n| tree.get(n).is_some());
         self.selected = live(&self.selected);
         self.menu_node = live(&self.menu_node);
@@ -361,9 +435,45 @@ impl GraphEditor {
             pan: meta.pan,
         };
         self.transform = Some(t);
+        self.view_rect = Some(resp.rect);
 
-        // Node boxes over the graph's edges; the dragged subtree last, on top.
+        // Node boxes over the edges; the dragged subtree last, on top.
         let painter = ui.painter_at(resp.rect);
+        let shifted = |id: NodeId| {
+            let shift = if moving.contains(&id) {
+                offset
+            } else {
+                Vec2::ZERO
+            };
+            self.rects
+                .get(&id)
+                .map(|r| t.rect_to_screen(r.translate(shift)))
+        };
+        let edge = Stroke::new(1.5 * t.zoom.max(0.5), egui::Color32::from_gray(130));
+        for id in tree.all_preorder() {
+            let Some(p) = shifted(id) else {
+                continue;
+            };
+            for &c in tree.children(id) {
+                let Some(k) = shifted(c) else {
+                    continue;
+                };
+                if self.stacked.contains(&id) {
+                    let x = p.left() + layout::INDENT * t.zoom / 2.0;
+                    painter
+                        .line_segment([Pos2::new(x, p.bottom()), Pos2::new(x, k.center().y)], edge);
+                    painter.line_segment(
+                        [
+                            Pos2::new(x, k.center().y),
+                            Pos2::new(k.left(), k.center().y),
+                        ],
+                        edge,
+                    );
+                } else {
+                    painter.line_segment([p.center_bottom(), k.center_top()], edge);
+                }
+            }
+        }
         let order = tree.all_preorder();
         let (fixed, dragged): (Vec<NodeId>, Vec<NodeId>) =
             order.iter().copied().partition(|id| !moving.contains(id));
@@ -458,7 +568,9 @@ impl GraphEditor {
         let mut meta = meta;
         let mut view_changed = false;
         if fit_now || self.fit_pending {
-            if let Some((zoom, pan)) = self.fit_transform(resp.rect.size()) {
+            if let Some((zoom, pan)) =
+                self.fit_transform(resp.rect.size(), ui.ctx().pixels_per_point())
+            {
                 meta.zoom = zoom;
                 meta.pan = pan;
                 view_changed = true;

@@ -1,0 +1,186 @@
+//! The app's first screen, measured: `bt-builder --screenshot --layout` under Xvfb writes where each
+//! panel and graph node was drawn, and these tests check the graph fits its panel and is legible.
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// A rectangle `[x0, y0, x1, y1]` from the layout file.
+fn rect(v: &Value) -> [f64; 4] {
+    let a = v.as_array().expect("a rectangle is an array");
+    assert_eq!(a.len(), 4, "{v}");
+    let n: Vec<f64> = a.iter().map(|x| x.as_f64().expect("a number")).collect();
+    assert!(n[0] <= n[2] && n[1] <= n[3], "not a rectangle: {v}");
+    [n[0], n[1], n[2], n[3]]
+}
+
+fn inside(inner: [f64; 4], outer: [f64; 4]) -> bool {
+    const EPS: f64 = 0.5;
+    inner[0] >= outer[0] - EPS
+        && inner[1] >= outer[1] - EPS
+        && inner[2] <= outer[2] + EPS
+        && inner[3] <= outer[3] + EPS
+}
+
+fn overlap(a: [f64; 4], b: [f64; 4]) -> bool {
+    a[0] < b[2] && b[0] < a[2] && a[1] < b[3] && b[1] < a[3]
+}
+
+/// Runs the app under Xvfb with `extra` arguments, takes its screenshot and returns the layout file.
+fn layout_of(name: &str, extra: &[&Path]) -> Value {
+    let xvfb = Command::new("sh")
+        .args(["-c", "command -v xvfb-run"])
+        .output()
+        .unwrap();
+    assert!(
+        xvfb.status.success(),
+        "this test needs Xvfb (tests/run.sh installs it: apt-get install -y xvfb xauth)"
+    );
+    let dir = std::env::temp_dir().join(format!("bt-ui-layout-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let png = dir.join("shot.png");
+    let json = dir.join("layout.json");
+    let mut c = Command::new("xvfb-run");
+    c.args(["-a", "-s", "-screen 0 1920x1080x24"])
+        .arg(env!("CARGO_BIN_EXE_bt-builder"))
+        .arg("--screenshot")
+        .arg(&png)
+        .arg("--layout")
+        .arg(&json)
+        .arg("--no-session");
+    if !extra.is_empty() {
+        c.arg("--tree").args(extra);
+    }
+    let o = c
+        .env("WGPU_BACKEND", "vulkan")
+        .current_dir(root())
+        .output()
+        .unwrap();
+    let log = format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(o.status.success(), "{log}");
+    let text = std::fs::read_to_string(&json).unwrap_or_else(|e| panic!("{e}: {log}"));
+    let v: Value = serde_json::from_str(&text).expect("the layout file is JSON");
+    let _ = std::fs::remove_dir_all(&dir);
+    v
+}
+
+/// The checks every layout must pass: a 1600x960 window, the panels inside it, nodes with distinct
+/// ids, labels at least 12 px tall and no two node boxes overlapping. Returns the graph panel and
+/// the node boxes.
+fn check_common(v: &Value) -> ([f64; 4], Vec<(String, [f64; 4])>) {
+    assert_eq!(v["window"], serde_json::json!([1600, 960]), "{v}");
+    let window = [0.0, 0.0, 1600.0, 960.0];
+    let graph = rect(&v["panels"]["graph"]);
+    for name in ["graph", "text", "viewport", "chat"] {
+        let p = &v["panels"][name];
+        assert!(
+            !p.is_null(),
+            "the {name} panel is shown on first launch: {v}"
+        );
+        assert!(inside(rect(p), window), "{name} panel outside the window");
+    }
+    for name in ["text", "viewport", "chat"] {
+        assert!(
+            !overlap(graph, rect(&v["panels"][name])),
+            "the graph panel overlaps the {name} panel"
+        );
+    }
+    // The graph panel is big enough to work in: at least a sixth of the window.
+    let area = (graph[2] - graph[0]) * (graph[3] - graph[1]);
+    assert!(
+        area >= 1600.0 * 960.0 / 6.0,
+        "graph panel {graph:?} is small"
+    );
+
+    let nodes: Vec<(String, [f64; 4], f64, u64)> = v["nodes"]
+        .as_array()
+        .expect("nodes")
+        .iter()
+        .map(|n| {
+            (
+                n["label"].as_str().expect("label").to_string(),
+                rect(&n["rect"]),
+                n["label_px"].as_f64().expect("label_px"),
+                n["id"].as_u64().expect("id"),
+            )
+        })
+        .collect();
+    let mut ids: Vec<u64> = nodes.iter().map(|n| n.3).collect();
+    ids.sort();
+    ids.dedup();
+    assert_eq!(ids.len(), nodes.len(), "node ids are distinct");
+    for (label, _, px, _) in &nodes {
+        assert!(*px >= 12.0, "{label}: label {px} px tall");
+    }
+    for (i, a) in nodes.iter().enumerate() {
+        for b in &nodes[i + 1..] {
+            assert!(
+                !overlap(a.1, b.1),
+                "{} {:?} overlaps {} {:?}",
+                a.0,
+                a.1,
+                b.0,
+                b.1
+            );
+        }
+    }
+    (graph, nodes.into_iter().map(|n| (n.0, n.1)).collect())
+}
+
+#[test]
+fn the_cafe_demo_graph_fits_its_panel_with_legible_labels() {
+    let v = layout_of("cafe", &[]);
+    let (graph, nodes) = check_common(&v);
+    assert!(nodes.len() >= 10, "the demo tree is drawn: {v}");
+    for (label, r) in &nodes {
+        assert!(
+            inside(*r, graph),
+            "{label} {r:?} is outside the graph panel {graph:?}"
+        );
+    }
+}
+
+/// A tree of `n` nodes: a root over a selector of sequences of three actions each, as a planner writes.
+fn generated_tree(n: usize) -> String {
+    let mut body = String::new();
+    let mut count = 2; // root, selector
+    let mut k = 0;
+    while count + 4 <= n {
+        body.push_str(&format!(
+            "        sequence {{\n            action [PickUp, \"cup_{k}\", \"table\", \"table_area\"]\n            condition [VisualCheck, \"the cup is empty\"]\n            action [ThrowAway, \"cup_{k}\", \"trash_can\", \"trash_area\"]\n        }}\n"
+        ));
+        count += 4;
+        k += 1;
+    }
+    while count < n {
+        body.push_str("        action [GoalCheck, \"there are no cups on the table\"]\n");
+        count += 1;
+    }
+    format!("root {{\n    selector {{\n{body}    }}\n}}\n")
+}
+
+#[test]
+fn a_sixty_node_tree_keeps_legible_labels_without_overlap() {
+    let dir = std::env::temp_dir().join(format!("bt-ui-layout-tree-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let tree = dir.join("sixty.mdsl");
+    let text = generated_tree(60);
+    let parsed = bt_builder::format::mdsl::parse(&text).expect("the generated tree parses");
+    assert_eq!(parsed.all_preorder().len(), 60);
+    std::fs::write(&tree, text).unwrap();
+    let v = layout_of("sixty", &[&tree]);
+    let _ = std::fs::remove_dir_all(&dir);
+    let (graph, nodes) = check_common(&v);
+    assert_eq!(nodes.len(), 60, "every node is reported");
+    // Too many to fit at a legible size: the view starts at the root, top left, inside the panel.
+    let root = nodes.iter().find(|n| n.0 == "root").expect("a root");
+    assert!(inside(root.1, graph), "the root {:?} is in view", root.1);
+}
