@@ -4,7 +4,8 @@
 //! the top, a node never moves into its own subtree) and leaves the tree untouched when it refuses. Undo keeps
 //! whole snapshots: trees are small and a snapshot restores ids and order exactly.
 
-use super::{Attributes, Family, Node, NodeId, NodeKind, Tree};
+use super::{match_trees, Attributes, Family, Matching, Node, NodeId, NodeKind, Tree};
+use std::collections::HashMap;
 use std::fmt;
 
 /// Why an edit was refused; the tree is unchanged.
@@ -31,6 +32,8 @@ pub struct Editor {
     redo: Vec<(String, Tree)>,
     /// Most snapshots kept for undo.
     pub limit: usize,
+    /// The next id no tree of this editor has used, for nodes a replacement adds.
+    next_fresh: usize,
 }
 
 impl Editor {
@@ -41,6 +44,7 @@ impl Editor {
             undo: Vec::new(),
             redo: Vec::new(),
             limit: 500,
+            next_fresh: 0,
         }
     }
 
@@ -50,9 +54,30 @@ impl Editor {
     }
 
     /// Replaces the whole tree (for example after a text edit parsed), as one undoable step.
-    pub fn replace(&mut self, label: &str, tree: Tree) {
+    ///
+    /// The new tree's nodes take the ids of the current nodes they match (see [`match_trees`]), and the
+    /// others get ids never used in this editor, so anything keyed by id (breakpoints, the selection) stays on
+    /// its node. Returns the matching, old tree to the given tree's original ids.
+    pub fn replace(&mut self, label: &str, tree: Tree) -> Matching {
+        let m = match_trees(&self.tree, &tree);
+        let mut next = self.tree.id_bound().max(self.next_fresh);
+        let mut ids = HashMap::new();
+        for id in tree.all_preorder().into_iter().chain(tree.ids()) {
+            if ids.contains_key(&id) {
+                continue;
+            }
+            let to = m.old_of(id).unwrap_or_else(|| {
+                next += 1;
+                NodeId(next as u32 - 1)
+            });
+            ids.insert(id, to);
+        }
+        self.next_fresh = next;
+        let mut tree = tree.renumbered(&ids);
+        tree.reserve_ids(next);
         self.checkpoint(label);
         self.tree = tree;
+        m
     }
 
     /// Copies source positions from `from` (the same tree re-parsed from text) onto the current tree, node

@@ -4,9 +4,11 @@
 //! the executor, verifier and editors work on it. It knows nothing of any UI.
 
 mod edit;
+pub mod matching;
 mod node;
 
 pub use edit::{EditError, Editor};
+pub use matching::{match_trees, Matching};
 pub use node::{format_number, Arg, Attributes, Call, Count, Family, Guard, NodeKind};
 
 use std::fmt;
@@ -277,6 +279,34 @@ impl Tree {
                 .iter()
                 .zip(&nb.children)
                 .all(|(&ca, &cb)| self.subtree_eq(ca, other, cb))
+    }
+
+    /// The same tree with every live node's id replaced by `ids[old id]` (ids must be distinct; a live node
+    /// missing from `ids` is dropped with its links). Used to give a replacing tree the ids of the nodes it
+    /// matches, so that breakpoints and the selection follow their nodes.
+    pub fn renumbered(&self, ids: &std::collections::HashMap<NodeId, NodeId>) -> Tree {
+        let bound = ids.values().map(|id| id.0 as usize + 1).max().unwrap_or(0);
+        let mut nodes: Vec<Option<Node>> = vec![None; bound];
+        let map = |id: &NodeId| ids.get(id).copied();
+        for id in self.ids() {
+            let Some(to) = map(&id) else { continue };
+            let mut n = self.node(id).clone();
+            n.children = n.children.iter().filter_map(map).collect();
+            n.parent = n.parent.as_ref().and_then(map);
+            nodes[to.0 as usize] = Some(n);
+        }
+        Tree {
+            nodes,
+            roots: self.roots.iter().filter_map(map).collect(),
+        }
+    }
+
+    /// Makes sure ids below `bound` are never handed out by [`Tree::alloc`] (they may belong to nodes of an
+    /// earlier version that breakpoints still name).
+    pub(crate) fn reserve_ids(&mut self, bound: usize) {
+        if self.nodes.len() < bound {
+            self.nodes.resize(bound, None);
+        }
     }
 
     /// Copies the subtree at `id` of `src` into this arena (fresh ids), detached; returns the new id.

@@ -8,7 +8,7 @@
 use crate::format::mdsl;
 use crate::format::ParseError;
 use crate::scene::{validate, Scene, SceneFinding};
-use crate::tree::{Editor, NodeId, Tree};
+use crate::tree::{match_trees, Editor, NodeId, Tree};
 use crate::verify::{verify, Finding};
 use std::collections::{HashMap, HashSet};
 use std::path::PathBuf;
@@ -161,26 +161,28 @@ impl Document {
     }
 }
 
-/// Nodes of `new` with no structurally equal node at the same path in `old`.
+/// Nodes of `new` that are new or changed since `old`, found by tree matching ([`match_trees`]).
+///
+/// A node is marked when it matches no node of `old` (it was added), when its own content (kind, call and
+/// arguments, attributes) differs from the node it matches, or when it lost a child (one was deleted or
+/// moved away). Inserting one node therefore marks that node only, not its later siblings or its parent.
 pub fn changed_between(old: &Tree, new: &Tree) -> HashSet<NodeId> {
+    let m = match_trees(old, new);
     let mut out = HashSet::new();
-    fn walk(old: &Tree, o: Option<NodeId>, new: &Tree, n: NodeId, out: &mut HashSet<NodeId>) {
-        let same_here = o.is_some_and(|o| {
-            let (a, b) = (old.node(o), new.node(n));
-            a.kind.same_value(&b.kind)
-                && a.attrs.same_value(&b.attrs)
-                && a.children.len() == b.children.len()
-        });
-        if !same_here {
+    for n in new.all_preorder() {
+        let Some(o) = m.old_of(n) else {
+            out.insert(n);
+            continue;
+        };
+        let (a, b) = (old.node(o), new.node(n));
+        let same_here = a.kind.same_value(&b.kind) && a.attrs.same_value(&b.attrs);
+        let lost_child = a
+            .children
+            .iter()
+            .any(|&c| m.new_of(c).is_none_or(|nc| new.parent(nc) != Some(n)));
+        if !same_here || lost_child {
             out.insert(n);
         }
-        let oc: Vec<NodeId> = o.map(|o| old.children(o).to_vec()).unwrap_or_default();
-        for (i, &c) in new.children(n).iter().enumerate() {
-            walk(old, oc.get(i).copied(), new, c, out);
-        }
-    }
-    for (i, &r) in new.roots().iter().enumerate() {
-        walk(old, old.roots().get(i).copied(), new, r, &mut out);
     }
     out
 }
