@@ -11,6 +11,7 @@ mod edit;
 mod eval;
 mod exec;
 mod fuzz_corpus;
+mod identity;
 mod json_format;
 mod mdsl;
 mod model;
