@@ -184,3 +184,74 @@ fn a_sixty_node_tree_keeps_legible_labels_without_overlap() {
     let root = nodes.iter().find(|n| n.0 == "root").expect("a root");
     assert!(inside(root.1, graph), "the root {:?} is in view", root.1);
 }
+
+/// The graph editor alone in a kittest window, on the shipped cafe tree.
+struct View {
+    tree: bt_builder::tree::Tree,
+    editor: bt_builder::ui::graph::GraphEditor,
+}
+
+fn check_view(v: &View, what: &str) -> f32 {
+    let view = v.editor.view_rect().expect("drawn");
+    let nodes = v.editor.nodes_on_screen();
+    assert_eq!(nodes.len(), v.tree.all_preorder().len(), "{what}");
+    for n in &nodes {
+        assert!(
+            view.expand(0.5).contains_rect(n.rect),
+            "{what}: {} {:?} outside {view:?}",
+            n.label,
+            n.rect
+        );
+        assert!(n.label_size >= 12.0, "{what}: {} {}", n.label, n.label_size);
+    }
+    for (i, a) in nodes.iter().enumerate() {
+        for b in &nodes[i + 1..] {
+            assert!(!a.rect.intersects(b.rect) || a.rect.intersect(b.rect).area() == 0.0);
+        }
+    }
+    nodes[0].label_size
+}
+
+#[test]
+fn the_graph_refits_when_its_window_is_resized() {
+    use bt_builder::exec::State;
+    use bt_builder::tree::NodeId;
+    use egui::Vec2;
+    use std::collections::{HashMap, HashSet};
+
+    let text = std::fs::read_to_string(root().join("scenes/cafe/trees/clear_cups.mdsl")).unwrap();
+    let tree = bt_builder::format::mdsl::parse(&text).expect("the shipped tree parses");
+    let view = View {
+        tree,
+        editor: bt_builder::ui::graph::GraphEditor::new(),
+    };
+    let mut h = egui_kittest::Harness::builder()
+        .with_size(Vec2::new(720.0, 480.0))
+        .build_ui_state(
+            |ui, v: &mut View| {
+                let none = |_: NodeId| -> Option<State> { None };
+                let empty = HashSet::new();
+                let findings = HashMap::new();
+                let input = bt_builder::ui::graph::GraphInput {
+                    tree: &v.tree,
+                    states: &none,
+                    changed: &empty,
+                    breakpoints: &empty,
+                    findings: &findings,
+                    names: &[],
+                };
+                v.editor.show(ui, &input);
+            },
+            view,
+        );
+    h.run_steps(4);
+    let small = check_view(h.state(), "720x480");
+    h.set_size(Vec2::new(1200.0, 800.0));
+    h.run_steps(4);
+    let big = check_view(h.state(), "1200x800");
+    assert!(big > small, "a bigger window zooms in: {small} -> {big}");
+    h.set_size(Vec2::new(720.0, 480.0));
+    h.run_steps(4);
+    let again = check_view(h.state(), "back to 720x480");
+    assert!((again - small).abs() < 0.01, "{small} vs {again}");
+}
