@@ -42,6 +42,8 @@ function wrap(h) {
     loadTree: (name) => h.loadTree(name),
     /** Replaces the tree by MDSL, Mistreevous JSON or BehaviorTree.CPP XML text (throws if it does not parse). */
     setTreeText: (text) => h.setTreeText(text),
+    /** Opens files (names and contents: strings or Uint8Arrays) as File > Open files… does; returns the status, throws the reason. */
+    openFiles: (names, contents) => h.openFiles(names, contents),
     /** Applies a demo link's query string; returns what it could not do. */
     applyLink: (query) => h.applyLink(query),
     /** Runs `ticks` ticks now (pausing playback); returns the last tick. */

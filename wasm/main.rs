@@ -191,6 +191,44 @@ mod web {
             self.with_app(|a| a.open_tree_text("", text))?.map_err(err)
         }
 
+        /// Opens files as File → Open files… and dropped files do (the same code): `names[i]` with
+        /// `contents[i]` (a string, `Uint8Array` or `ArrayBuffer`). A folder's files opened together
+        /// are a scene (`environment.json` and `actions.json5`, or the paper's published
+        /// `environment_data_*.json` and `node_definitions_*.json5`, with trees); a tree alone replaces
+        /// the tree; a recording goes to the chat's replay provider. Returns the status line (what was
+        /// opened, the scene's finding count); throws with the reason when nothing could be opened (two
+        /// environment candidates, a file that does not parse), leaving the scene as it was.
+        #[wasm_bindgen(js_name = openFiles)]
+        pub fn open_files(
+            &self,
+            names: Vec<String>,
+            contents: Vec<JsValue>,
+        ) -> Result<String, JsValue> {
+            if names.len() != contents.len() {
+                return Err(err(format!(
+                    "openFiles: {} names but {} contents",
+                    names.len(),
+                    contents.len()
+                )));
+            }
+            let mut files = Vec::with_capacity(names.len());
+            for (name, c) in names.into_iter().zip(contents) {
+                let bytes = if let Some(s) = c.as_string() {
+                    s.into_bytes()
+                } else if let Some(a) = c.dyn_ref::<js_sys::Uint8Array>() {
+                    a.to_vec()
+                } else if let Some(b) = c.dyn_ref::<js_sys::ArrayBuffer>() {
+                    js_sys::Uint8Array::new(b).to_vec()
+                } else {
+                    return Err(err(format!(
+                        "openFiles: the contents of {name} must be a string, Uint8Array or ArrayBuffer"
+                    )));
+                };
+                files.push((name, bytes));
+            }
+            self.with_app(|a| a.open_web_files(files))?.map_err(err)
+        }
+
         /// Applies a demo link's query string (`scene=…&tree=…&autoplay=1`); returns what it could not do.
         #[wasm_bindgen(js_name = applyLink)]
         pub fn apply_link(&self, query: &str) -> Result<Vec<String>, JsValue> {
@@ -269,11 +307,16 @@ mod web {
         /// The run's state: `{scene, tree, root, tick, last_tick, sim_time, playing, finished, waiting,
         /// step, paused_because, errors, status, frames, nodes: [{id, label, state}], perception, chat,
         /// backend, start_ms, gpu_ready_ms, app_ready_ms, first_frame_ms, link_problems}` (times in ms
-        /// since the page started loading).
+        /// since the page started loading) and the open scene's `{locations, objects, assets,
+        /// definitions, world_objects, tree_errors, tree_warnings, scene_errors}`.
         pub fn state(&self) -> Result<JsValue, JsValue> {
-            let summary = self.with_app(|a| serde_json::to_value(a.run_summary()))?;
+            let (summary, facts) =
+                self.with_app(|a| (serde_json::to_value(a.run_summary()), a.scene_facts()))?;
             let mut v = summary.map_err(err)?;
             if let Some(o) = v.as_object_mut() {
+                if let serde_json::Value::Object(f) = facts {
+                    o.extend(f);
+                }
                 o.insert("backend".into(), self.facts.backend.borrow().clone().into());
                 o.insert(
                     "first_frame_ms".into(),

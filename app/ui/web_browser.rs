@@ -85,7 +85,10 @@ impl BtApp {
         }
         while let Ok(e) = self.web.rx.try_recv() {
             match e {
-                FileEvent::Opened(files) => self.open_web_files(files),
+                FileEvent::Opened(files) => {
+                    // The outcome is in the status line either way.
+                    let _ = self.open_web_files(files);
+                }
                 FileEvent::Saved { name, tree_text } => {
                     if tree_text.as_deref() == Some(self.doc.text.as_str()) {
                         self.doc.mark_saved();
@@ -241,12 +244,21 @@ impl BtApp {
     /// `environment.json`, else the one JSON file that reads as an environment (the paper's
     /// `environment_data_sample.json`), the definitions `actions.json5`, else the one JSON5 file; two
     /// candidates leave everything as it was and say which files could not be told apart.
-    fn open_web_files(&mut self, files: Vec<(String, Vec<u8>)>) {
+    ///
+    /// The file dialog, dropped files and the JavaScript handle's `openFiles` all come here. Returns the
+    /// status line (what was opened, with the scene's finding count and notes), or the reason nothing
+    /// was opened (ambiguous files, a file that does not parse, no file to open); the status line says
+    /// the same either way.
+    pub fn open_web_files(&mut self, files: Vec<(String, Vec<u8>)>) -> Result<String, String> {
         use crate::scene::{pick_scene_file, SceneFileKind};
         let mut environments: Vec<(String, String)> = Vec::new();
         let mut definitions: Vec<(String, String)> = Vec::new();
         let mut trees: Vec<(String, String)> = Vec::new();
         let mut notes = Vec::new();
+        // Something was opened (a scene, a tree or a recording); something could not be (the reason
+        // is in `notes`).
+        let mut opened = false;
+        let mut failed = false;
         for (name, bytes) in files {
             let text = match String::from_utf8(bytes) {
                 Ok(t) => t,
@@ -266,8 +278,12 @@ impl BtApp {
                             RECORDINGS.with(|r| r.borrow_mut().insert(name.clone(), text));
                             self.chat.settings.provider = ProviderKind::Replay(name.clone());
                             notes.push(format!("the chat now replays {name}"));
+                            opened = true;
                         }
-                        Err(e) => notes.push(format!("{name}: {e}")),
+                        Err(e) => {
+                            notes.push(format!("{name}: {e}"));
+                            failed = true;
+                        }
                     }
                 } else if lower == crate::scene::EXPERIMENT_FILE {
                     notes.push(format!(
@@ -303,36 +319,102 @@ impl BtApp {
         let actions = pick(&definitions, SceneFileKind::Actions);
         match (environment, actions) {
             (Ok(environment), Ok(actions)) if environment.is_some() || actions.is_some() => {
-                self.open_uploaded_scene(environment, actions, &trees, &mut notes);
+                if self.open_uploaded_scene(environment, actions, &trees, &mut notes) {
+                    opened = true;
+                } else {
+                    failed = true;
+                }
             }
             (Ok(_), Ok(_)) => {
                 if let Some((name, text)) = trees.first() {
                     match self.open_tree_text(name, text) {
-                        Ok(()) => self.doc.mark_saved(),
-                        Err(e) => notes.push(e),
+                        Ok(()) => {
+                            self.doc.mark_saved();
+                            opened = true;
+                        }
+                        Err(e) => {
+                            notes.push(e);
+                            failed = true;
+                        }
                     }
                 }
             }
-            _ => {}
+            _ => failed = true,
+        }
+        if !opened && !failed {
+            notes.push("no file to open (a tree, scene files or a recording)".into());
         }
         if !notes.is_empty() {
             self.status = notes.join("; ");
         }
+        if failed || !opened {
+            Err(notes.join("; "))
+        } else {
+            Ok(self.status.clone())
+        }
     }
 
+    /// What the JavaScript handle's state adds about the open scene: its locations, objects, assets and
+    /// node definitions, the simulated world's object instances, and the verifier's and the scene
+    /// check's findings (`{locations, objects, assets, definitions, world_objects, tree_errors,
+    /// tree_warnings, scene_errors}`), so a page can see which scene files were opened and whether the
+    /// tree verifies on them.
+    pub fn scene_facts(&self) -> serde_json::Value {
+        use crate::verify::Severity;
+        let env = &self.doc.scene.environment;
+        let tree = |error: bool| -> Vec<String> {
+            self.doc
+                .findings
+                .iter()
+                .filter(|f| (f.severity == Severity::Error) == error)
+                .map(|f| f.to_string())
+                .collect()
+        };
+        let scene_errors: Vec<String> = self
+            .doc
+            .scene_findings
+            .iter()
+            .filter(|f| f.severity == Severity::Error)
+            .map(|f| format!("{}: {}", f.path, f.message))
+            .collect();
+        let world_objects: Vec<String> = self
+            .run
+            .as_ref()
+            .map(|r| {
+                r.run
+                    .world()
+                    .objects
+                    .iter()
+                    .map(|o| o.name.clone())
+                    .collect()
+            })
+            .unwrap_or_default();
+        serde_json::json!({
+            "locations": env.location_names(),
+            "objects": env.object_names(),
+            "assets": env.asset_names(),
+            "definitions": self.doc.scene.actions.names(),
+            "world_objects": world_objects,
+            "tree_errors": tree(true),
+            "tree_warnings": tree(false),
+            "scene_errors": scene_errors,
+        })
+    }
+
+    /// Makes a scene of the opened files; false (and the reason in `notes`) when one does not parse.
     fn open_uploaded_scene(
         &mut self,
         environment: Option<(String, String)>,
         actions: Option<(String, String)>,
         trees: &[(String, String)],
         notes: &mut Vec<String>,
-    ) {
+    ) -> bool {
         let env = match &environment {
             Some((name, text)) => match crate::scene::Environment::from_json_str(text) {
                 Ok(e) => e,
                 Err(e) => {
                     notes.push(format!("{name}: {e}"));
-                    return;
+                    return false;
                 }
             },
             None => self.doc.scene.environment.clone(),
@@ -342,7 +424,7 @@ impl BtApp {
                 Ok(a) => a,
                 Err(e) => {
                     notes.push(format!("{name}: {e}"));
-                    return;
+                    return false;
                 }
             },
             None => self.doc.scene.actions.clone(),
@@ -376,6 +458,7 @@ impl BtApp {
                 self.doc.scene_findings.len()
             ),
         );
+        true
     }
 
     /// Opens what a folder stands for in the browser: a built-in scene.

@@ -1,6 +1,7 @@
 // The browser test of the web build: serves the built folder on 127.0.0.1, opens it in Debian's headless
 // Chromium (driven by playwright-core, never a downloaded browser), waits for the first frame, runs the
-// cafe demo through the JavaScript handle until the tree succeeds, opens a demo link that autoplays
+// cafe demo through the JavaScript handle until the tree succeeds, opens a folder of published-layout
+// scene files through the handle, opens a demo link that autoplays
 // another scene, and saves screenshots of the viewport and the tree. Any panic, page error or console
 // error fails it. Prints the .wasm size (raw and gzip) and the time from page load to the first frame.
 //
@@ -152,6 +153,122 @@ function serve(root) {
     });
   });
 }
+
+/**
+ * A folder of scene files in the layout of the paper's published samples, written for this test (our
+ * own names, words and numbers): an environment JSON with the five top-level sections, "right situation"
+ * and "default situation" maps with null fields and a "TODO", and a node-definition JSON5 with `//`
+ * comments, trailing commas and GoalCheck's @what_to_check / @where_to_check.
+ */
+const PUBLISHED_ENV = `{
+    "semantic_map_locations": {
+        "shelf_spot": {"position": [1.2, -0.2, 0], "orientation": [0, 0, 0, 1]},
+        "sink_spot": {"position": [0.3, -1.0, 0], "orientation": [0, 0, -0.7071068, 0.7071068]},
+        "recycle_spot": {"position": [0.6, 0.7, 0], "orientation": [0, 0, 0.7071068, 0.7071068]}
+    },
+    "objects_metadata": {
+        "bottle": {
+            "right situation": {
+                "grasp_type": "power", "hand_laterality": "right",
+                "approach_direction": [1.0, 0.0, 0.0], "depart_direction": [0.0, 0.0, 1.0],
+                "nav_position": [0.5, 0.0, 0.0],
+                "bring_frame": "{find_result}", "bring_position": [-0.1, 0.0, 0.0], "bring_orientation": [0, 0, 0, 1]
+            }
+        }
+    },
+    "assets_metadata": {
+        "shelf": {
+            "default situation": {
+                "detach_direction": [0.0, 0.0, 0.1], "attach_direction": [0.0, 0.0, -0.1],
+                "nav_position": null,
+                "bring_frame": "{find_result}", "bring_position": [0.0, 0.0, 0.12], "bring_orientation": [0.0, 0.0, 0.0, 1.0],
+                "TODO": "measure how far the bottle may lean before it tips"
+            }
+        },
+        "recycle_bin": {
+            "default situation": {
+                "nav_position": [0.55, 0.0, 0.0],
+                "bring_frame": "{find_result}", "bring_position": [0.0, 0.0, 0.2], "bring_orientation": [0, 0, 0, 1]
+            }
+        },
+        "sink_basin": {
+            "right situation": {
+                "nav_position": null,
+                "bring_frame": "{find_result}", "bring_position": [0.0, 0.0, 0.2], "bring_orientation": [0, 0, 0, 1],
+                "pour_frame": "todo", "pour_axis_position": "todo", "pour_axis_direction": "todo"
+            }
+        }
+    },
+    "asset_object_relations": {
+        "shelf": ["bottle"],
+        "recycle_bin": [],
+        "sink_basin": []
+    },
+    "location_asset_relations": {
+        "shelf_spot": ["shelf"],
+        "recycle_spot": ["recycle_bin"],
+        "sink_spot": ["sink_basin"]
+    }
+}
+`;
+const PUBLISHED_DEFS = `{
+    "Actions": [
+        {
+            "Node": "PickUp", //Go to @location, look for @object on @asset and grasp it
+            "@object":"",
+            "@asset":"",
+            "@location":"",
+        },
+        {
+            "Node": "PourIntoBucket", //Go to @location and tilt @object above @asset until it is empty. Needs @object in the hand.
+            "@object":"",
+            "@asset":"",
+            "@location":"",
+        },
+        {
+            "Node": "ThrowAway", //Go to @location and let @object fall into @asset. Needs @object in the hand.
+            "@object":"",
+            "@asset":"",
+            "@location":"",
+        },
+    ],
+    // Conditions leave the robot where it is.
+    "Conditions": [
+        {
+            "Node": "VisualCheck", //True when a vision language model sees that @true_situation holds.
+            "@true_situation":"",
+        },
+        {
+            "Node": "GoalCheck", //Reserved: the final check that the goal holds.
+            "@what_to_check":"",
+            "@where_to_check":"",
+        },
+    ],
+}
+`;
+/** The paper's tree shape on that folder: the goal check first, else retry the work and check again. */
+const PUBLISHED_TREE = `root {
+    selector {
+        action [GoalCheck, "the bottle is in the recycle bin", "current_loc"]
+        retry [5] {
+            sequence {
+                sequence {
+                    action [PickUp, "bottle", "shelf", "shelf_spot"]
+                    selector {
+                        sequence {
+                            condition [VisualCheck, "the bottle still holds some liquid"]
+                            action [PourIntoBucket, "bottle", "sink_basin", "sink_spot"]
+                            action [ThrowAway, "bottle", "recycle_bin", "recycle_spot"]
+                        }
+                        action [ThrowAway, "bottle", "recycle_bin", "recycle_spot"]
+                    }
+                }
+                action [GoalCheck, "the bottle is in the recycle bin", "current_loc"]
+            }
+        }
+    }
+}
+`;
 
 const MB = (n) => (n / 1048576).toFixed(2);
 
@@ -323,7 +440,88 @@ async function main() {
     check(outcome.Accepted, `the recorded reply becomes a tree version: ${JSON.stringify(outcome)}`);
     check(replay.nodes.length > 5, `the replayed tree is loaded (${replay.nodes.length} nodes)`);
 
-    // 6. A demo link: another scene, autoplay.
+    // 6. A folder of published files, opened through the handle's openFiles (the code File > Open files…
+    //    and dropped files use): two environment candidates are refused and change nothing; the two files
+    //    make a scene whose world is derived, the paper-shaped tree verifies on it and runs.
+    const published = await page.evaluate(
+      ({ env, defs, tree }) => {
+        const bt = window.btBuilder;
+        bt.loadScene("cafe");
+        bt.handle.setPerception("truth");
+        const before = bt.state();
+        let ambiguous = null;
+        try {
+          bt.openFiles(
+            ["environment_data_x.json", "environment_data_y.json", "node_definitions_x.json5"],
+            [env, env, defs],
+          );
+        } catch (e) {
+          ambiguous = e.message;
+        }
+        const afterAmbiguous = bt.state();
+        // One file as bytes, one as a string: both kinds of contents are taken.
+        const status = bt.openFiles(
+          ["environment_data_x.json", "node_definitions_x.json5"],
+          [new TextEncoder().encode(env), defs],
+        );
+        const opened = bt.state();
+        bt.setTreeText(tree);
+        const loaded = bt.state();
+        const tick = bt.step(20);
+        const stepped = bt.state();
+        bt.step(2000);
+        const ended = bt.state();
+        return { before, ambiguous, afterAmbiguous, status, opened, loaded, tick, stepped, ended, panicked: bt.hasPanicked() };
+      },
+      { env: PUBLISHED_ENV, defs: PUBLISHED_DEFS, tree: PUBLISHED_TREE },
+    );
+    const p = published;
+    console.log(`published files: two environments → ${p.ambiguous}`);
+    console.log(
+      `published files: ${p.status}; locations ${p.opened.locations.join(", ")}; objects ${p.opened.objects.join(", ")}; ` +
+        `world ${p.opened.world_objects.join(", ")}; tree ${p.loaded.nodes.length} nodes, ` +
+        `${p.loaded.tree_errors.length} error(s); tick ${p.tick} ${p.stepped.root}; ended ${p.ended.root} at tick ${p.ended.tick}`,
+    );
+    check(typeof p.ambiguous === "string", "two environment JSON candidates are refused (openFiles throws)");
+    check(
+      /cannot tell which file holds the/.test(p.ambiguous) &&
+        p.ambiguous.includes("environment_data_x.json") &&
+        p.ambiguous.includes("environment_data_y.json"),
+      `the refusal names both candidates: ${p.ambiguous}`,
+    );
+    check(
+      p.afterAmbiguous.scene === "cafe" &&
+        JSON.stringify(p.afterAmbiguous.locations) === JSON.stringify(p.before.locations) &&
+        JSON.stringify(p.afterAmbiguous.objects) === JSON.stringify(p.before.objects) &&
+        p.afterAmbiguous.nodes.length === p.before.nodes.length,
+      "the refused files leave the scene and tree as they were",
+    );
+    check(/Opened the scene files/.test(p.status), `openFiles reports the opened scene: ${p.status}`);
+    check(p.opened.scene !== "cafe", `a new scene, not ${p.opened.scene}`);
+    check(
+      JSON.stringify([...p.opened.locations].sort()) === JSON.stringify(["recycle_spot", "shelf_spot", "sink_spot"]),
+      `the folder's locations: ${p.opened.locations}`,
+    );
+    check(JSON.stringify(p.opened.objects) === JSON.stringify(["bottle"]), `the folder's objects: ${p.opened.objects}`);
+    check(
+      JSON.stringify([...p.opened.assets].sort()) === JSON.stringify(["recycle_bin", "shelf", "sink_basin"]),
+      `the folder's assets: ${p.opened.assets}`,
+    );
+    check(p.opened.definitions.includes("GoalCheck") && p.opened.definitions.includes("PourIntoBucket"), "the folder's node definitions");
+    check(p.opened.world_objects.some((o) => o.startsWith("bottle")), `a world derived from the folder: ${p.opened.world_objects}`);
+    check(p.opened.scene_errors.length === 0, `the scene checks clean: ${p.opened.scene_errors.join("; ")}`);
+    check(
+      p.loaded.nodes.length >= 13 && JSON.stringify(p.loaded.nodes).includes("PourIntoBucket"),
+      `the paper-shaped tree is loaded (${p.loaded.nodes.length} nodes)`,
+    );
+    check(p.loaded.tree_errors.length === 0, `the tree verifies on the folder: ${p.loaded.tree_errors.join("; ")}`);
+    check(p.tick === 20 && p.stepped.root === "running", `20 ticks run (tick ${p.tick}, root ${p.stepped.root})`);
+    check(p.stepped.errors.length === 0, `no run errors: ${p.stepped.errors.join("; ")}`);
+    check(p.ended.root === "succeeded", `the tree succeeds on the folder's world: ${p.ended.root} ${p.ended.errors.join("; ")}`);
+    check(!p.panicked, "no panic after opening the published files");
+    summary.published = { status: p.status, ticks: p.ended.tick, root: p.ended.root };
+
+    // 7. A demo link: another scene, autoplay.
     const link = await openPage(browser, problems, "link");
     await link.goto(`${server.url}/?scene=coffee&tree=make_coffee&autoplay=1&speed=64&session=0`, {
       waitUntil: "load",
@@ -343,7 +541,7 @@ async function main() {
     await browser.close();
   }
 
-  // 7. WebGPU where this Chromium has it (SwiftShader's adapter behind a flag): the same app on it.
+  // 8. WebGPU where this Chromium has it (SwiftShader's adapter behind a flag): the same app on it.
   if (args.webgpu) {
     // SwiftShader's WebGPU adapter, and Vulkan (SwiftShader) for the canvas: with ANGLE's default GL the
     // GPU process cannot make the WebGPU canvas's shared image and the device is lost after one frame.
