@@ -215,3 +215,52 @@ fn a_thousand_node_tree_matches_a_copy_with_one_insertion() {
     assert_eq!(m.old_of(other), None);
     assert_eq!(changed_between(&old, &new), [other].into());
 }
+
+#[test]
+fn wrapping_marks_the_wrapper_and_reordering_marks_the_moved_node() {
+    let old = parse(TEXT).unwrap();
+    let wrapped = parse(&TEXT.replace(
+        "        action [PickUp, \"cup\", \"table\", \"table_area\"]\n",
+        "        retry [3] {\n            action [PickUp, \"cup\", \"table\", \"table_area\"]\n        }\n",
+    ))
+    .unwrap();
+    let retry = seq_child(&wrapped, 1);
+    assert_eq!(changed_between(&old, &wrapped), [retry].into());
+
+    // ThrowAway moved before PickUp: one of the two is out of order, and only it is marked.
+    let swapped = parse(&TEXT.replace(
+        "        action [PickUp, \"cup\", \"table\", \"table_area\"]\n        action [ThrowAway, \"cup\", \"trash_can\", \"trash_area\"]\n",
+        "        action [ThrowAway, \"cup\", \"trash_can\", \"trash_area\"]\n        action [PickUp, \"cup\", \"table\", \"table_area\"]\n",
+    ))
+    .unwrap();
+    let marks = changed_between(&old, &swapped);
+    assert_eq!(marks.len(), 1, "{marks:?}");
+    let m = match_trees(&old, &swapped);
+    assert_eq!(m.len(), old.len(), "both swapped nodes keep their identity");
+}
+
+#[test]
+fn compare_with_an_earlier_version_marks_all_differences_since_it() {
+    let mut doc = document(TEXT);
+    let v1 = doc.tree().clone();
+    doc.text = inserted();
+    doc.text_changed();
+    let v2 = doc.tree().clone();
+    doc.text = inserted().replace("[ThrowAway, \"cup\"", "[ThrowAway, \"mug\"");
+    doc.text_changed();
+    let throw = by_call(doc.tree(), "ThrowAway");
+    let look = by_call(doc.tree(), "Look");
+    assert_eq!(
+        doc.changed_nodes(),
+        [throw].into(),
+        "against the last version"
+    );
+    doc.compare_with(v1);
+    assert_eq!(
+        doc.changed_nodes(),
+        [look, throw].into(),
+        "against version 1"
+    );
+    doc.compare_with(v2);
+    assert_eq!(doc.changed_nodes(), [throw].into(), "against version 2");
+}

@@ -12,7 +12,7 @@
 
 use super::{Family, NodeId, Tree};
 use std::collections::hash_map::DefaultHasher;
-use std::collections::{HashMap, VecDeque};
+use std::collections::{HashMap, HashSet, VecDeque};
 use std::hash::{Hash, Hasher};
 
 /// A one-to-one pairing of nodes of an old tree with nodes of a new tree.
@@ -20,6 +20,8 @@ use std::hash::{Hash, Hasher};
 pub struct Matching {
     new_to_old: HashMap<NodeId, NodeId>,
     old_to_new: HashMap<NodeId, NodeId>,
+    /// New nodes paired by the bottom-up pass: the top of a subtree that moved (out of order or elsewhere).
+    moved: HashSet<NodeId>,
 }
 
 impl Matching {
@@ -31,6 +33,12 @@ impl Matching {
     /// The new node that the old node `old` became, if it survived.
     pub fn new_of(&self, old: NodeId) -> Option<NodeId> {
         self.old_to_new.get(&old).copied()
+    }
+
+    /// Whether the new node `new` tops a subtree that was moved: it matches an old node, but not where the
+    /// in-order alignment of its parent's children put it.
+    pub fn was_moved(&self, new: NodeId) -> bool {
+        self.moved.contains(&new)
     }
 
     /// Number of matched pairs.
@@ -255,6 +263,7 @@ pub fn match_trees(old: &Tree, new: &Tree) -> Matching {
             q.pop_front();
         }
         if let Some(a) = q.pop_front() {
+            m.moved.insert(b);
             work.push((a, b));
             top_down(&mut m, &mut work);
         }

@@ -12,6 +12,7 @@ use crate::tree::{match_trees, Editor, NodeId, Tree};
 use crate::verify::{verify, Finding};
 use std::collections::{HashMap, HashSet};
 use std::path::PathBuf;
+use std::sync::Mutex;
 
 /// A scene plus a tree, with history and findings.
 pub struct Document {
@@ -35,6 +36,8 @@ pub struct Document {
     saved_text: String,
     /// The previous version of the tree, to show what changed (the paper's red dashed lines).
     pub previous: Option<Tree>,
+    /// The last change marks with the two trees they were computed from: the graph asks every frame.
+    marks_cache: Mutex<Option<(Tree, Tree, HashSet<NodeId>)>>,
 }
 
 impl Document {
@@ -60,6 +63,7 @@ impl Document {
             scene_findings: Vec::new(),
             saved_text: text,
             previous: None,
+            marks_cache: Mutex::new(None),
         };
         doc.recheck();
         doc
@@ -157,15 +161,32 @@ impl Document {
         let Some(prev) = &self.previous else {
             return HashSet::new();
         };
-        changed_between(prev, self.editor.tree())
+        let cur = self.editor.tree();
+        let mut cache = self.marks_cache.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some((p, c, marks)) = cache.as_ref() {
+            if p == prev && c == cur {
+                return marks.clone();
+            }
+        }
+        let marks = changed_between(prev, cur);
+        *cache = Some((prev.clone(), cur.clone(), marks.clone()));
+        marks
+    }
+
+    /// Shows what changed since `old` (an earlier version, for "compare with version N"): the change marks
+    /// are recomputed against it by tree matching.
+    pub fn compare_with(&mut self, old: Tree) {
+        self.previous = Some(old);
     }
 }
 
 /// Nodes of `new` that are new or changed since `old`, found by tree matching ([`match_trees`]).
 ///
 /// A node is marked when it matches no node of `old` (it was added), when its own content (kind, call and
-/// arguments, attributes) differs from the node it matches, or when it lost a child (one was deleted or
-/// moved away). Inserting one node therefore marks that node only, not its later siblings or its parent.
+/// arguments, attributes) differs from the node it matches, when it was moved (to another parent, or out of
+/// order among its siblings) under a parent that itself was there before, or when one of its children was
+/// deleted. Inserting one node therefore marks that node only, not its later siblings or its parent; wrapping
+/// a node marks the new wrapper only.
 pub fn changed_between(old: &Tree, new: &Tree) -> HashSet<NodeId> {
     let m = match_trees(old, new);
     let mut out = HashSet::new();
@@ -176,11 +197,9 @@ pub fn changed_between(old: &Tree, new: &Tree) -> HashSet<NodeId> {
         };
         let (a, b) = (old.node(o), new.node(n));
         let same_here = a.kind.same_value(&b.kind) && a.attrs.same_value(&b.attrs);
-        let lost_child = a
-            .children
-            .iter()
-            .any(|&c| m.new_of(c).is_none_or(|nc| new.parent(nc) != Some(n)));
-        if !same_here || lost_child {
+        let moved = m.was_moved(n) && b.parent.is_some_and(|p| m.old_of(p).is_some());
+        let lost_child = a.children.iter().any(|&c| m.new_of(c).is_none());
+        if !same_here || moved || lost_child {
             out.insert(n);
         }
     }
