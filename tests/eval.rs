@@ -724,6 +724,31 @@ fn tokens_are_summed_per_trial_and_the_token_budget_leaves_trials_for_later() {
     assert!(!first.contains("EVAL-TEST OWN NODE FILE"));
     let third = text_of(2);
     assert!(third.contains("// EVAL-TEST OWN NODE FILE"), "{third}");
+    // The command line: the same budget leaves a trial (exit 2, said on standard output).
+    let eval = Command::new(env!("CARGO_BIN_EXE_bt-builder"))
+        .current_dir(&dir)
+        .args(["eval", "suite.toml", "--out", "cli", "--provider", "openai"])
+        .args([
+            "--jobs",
+            "1",
+            "--concurrency",
+            "1",
+            "--max-total-tokens",
+            "150",
+        ])
+        .arg("--prompts")
+        .arg(&prompts)
+        .env("OPENAI_BASE_URL", server.url())
+        .env("BT_BUILDER_MODEL", "test-model")
+        .env_remove("OPENAI_API_KEY")
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&eval.stdout);
+    assert_eq!(eval.status.code(), Some(2), "{text}");
+    assert!(
+        text.contains("2 trial(s) run, 0 already done, 1 left by the run's budget"),
+        "{text}"
+    );
 }
 
 #[test]

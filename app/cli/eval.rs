@@ -247,6 +247,17 @@ fn run_eval(c: &EvalCommand) -> i32 {
     for e in &outcome.errors {
         eprintln!("{e}");
     }
+    if c.max_total_tokens.is_some()
+        && outcome.ran > 0
+        && outcome
+            .records
+            .iter()
+            .all(|r| r.tokens.is_none() && r.model_calls > 0)
+    {
+        eprintln!(
+            "warning: the model server reported no token usage, so --max-total-tokens bounds nothing"
+        );
+    }
     let sums = crate::eval::stats::summaries(&outcome.info, &outcome.records);
     println!(
         "suite {} · model {} · {} trial(s) run, {} already done{}",
