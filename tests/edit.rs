@@ -214,3 +214,34 @@ fn delete_and_reorder_among_siblings() {
         .unwrap();
     assert_ne!(new, throw);
 }
+
+#[test]
+fn replace_keeps_matched_ids_and_never_reuses_the_id_of_a_removed_node() {
+    let mut ed = editor();
+    let throw = find(ed.tree(), "ThrowAway");
+    let pick = find(ed.tree(), "PickUp");
+    // Replace by a tree without ThrowAway: its id must not come back for another node.
+    let without = TEXT.replace(
+        "        action [ThrowAway, \"cup\", \"trash_can\", \"trash_area\"]\n",
+        "",
+    );
+    ed.replace("edit text", parse(&without).unwrap());
+    assert_eq!(find(ed.tree(), "PickUp"), pick);
+    assert!(ed.tree().get(throw).is_none());
+    let seq = ed.tree().children(ed.tree().main_root().unwrap())[0];
+    let added = ed
+        .insert(seq, 1, NodeKind::Action(Call::new("Wave", vec![])))
+        .unwrap();
+    assert_ne!(added, throw, "an edit after a replace gets a fresh id");
+    // Replacing again with a new node, after undoing back past the first replace, still gets fresh ids.
+    assert!(ed.undo() && ed.undo());
+    let with_new = TEXT.replace("[PickUp,", "[PickUp2,");
+    ed.replace("edit text", parse(&with_new).unwrap());
+    let renamed = find(ed.tree(), "PickUp2");
+    assert_eq!(
+        renamed, pick,
+        "a changed call at the same place keeps its identity"
+    );
+    assert_eq!(find(ed.tree(), "ThrowAway"), throw);
+    assert!(parse(&print(ed.tree())).unwrap().same_structure(ed.tree()));
+}
