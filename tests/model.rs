@@ -1001,3 +1001,28 @@ fn token_usage_is_read_from_whole_and_streamed_replies_and_kept_in_recordings() 
     let r = bt_builder::model::parse_completion(whole.to_string().as_bytes(), "m").unwrap();
     assert_eq!(r.usage, None);
 }
+
+#[test]
+fn a_server_that_refuses_stream_options_gets_the_stream_again_without_them() {
+    // An older Azure API version answers 400 to a field it does not know; the call goes out once more
+    // without `stream_options`, and any other 400 still fails at once.
+    let refusal = Reply::error(
+        400,
+        "Unrecognized request argument supplied: stream_options",
+    );
+    let server = TestServer::script(vec![refusal, Reply::sse_deltas(&["Pick", " up"], true)]);
+    let p = provider(&server.url(), Some("k"));
+    let (r, _) = run(&p, &ask("streamed"), true);
+    assert_eq!(r.expect("reply after the second try").text, "Pick up");
+    let calls = server.calls();
+    assert_eq!(calls.len(), 2);
+    assert!(calls[0].json().get("stream_options").is_some());
+    assert_eq!(calls[1].json().get("stream_options"), None);
+    assert_eq!(calls[1].json()["stream"], json!(true));
+
+    let server = TestServer::script(vec![Reply::error(400, "messages: too long")]);
+    let p = provider(&server.url(), Some("k"));
+    let (r, _) = run(&p, &ask("streamed"), true);
+    assert!(r.is_err());
+    assert_eq!(server.calls().len(), 1, "other 400s are not sent again");
+}

@@ -491,8 +491,8 @@ impl OpenAiClient {
         let auth = self.auth()?;
         let body = self.request_json(req, stream);
         self.limited(async {
-            let build = |http: &reqwest::Client| {
-                let mut rb = http.post(url.clone()).json(&body);
+            let build_with = |http: &reqwest::Client, body: &Value| {
+                let mut rb = http.post(url.clone()).json(body);
                 if let Some((n, v)) = &auth {
                     rb = rb.header(n.clone(), v.clone());
                 }
@@ -501,7 +501,22 @@ impl OpenAiClient {
                 }
                 rb
             };
-            let resp = self.send(&build, on_event).await?;
+            let build = |http: &reqwest::Client| build_with(http, &body);
+            let resp = match self.send(&build, on_event).await {
+                // A server that refuses the usage request of a stream (older Azure API versions answer
+                // 400 to fields they do not know) gets the same request once more without it.
+                Err(ModelError::Status { code: 400, message })
+                    if stream && message.contains("stream_options") =>
+                {
+                    let mut plain = body.clone();
+                    if let Some(map) = plain.as_object_mut() {
+                        map.remove("stream_options");
+                    }
+                    self.send(&|http: &reqwest::Client| build_with(http, &plain), on_event)
+                        .await?
+                }
+                other => other?,
+            };
             let content_type = resp
                 .headers()
                 .get(CONTENT_TYPE)
