@@ -255,3 +255,54 @@ fn the_graph_refits_when_its_window_is_resized() {
     let again = check_view(h.state(), "back to 720x480");
     assert!((again - small).abs() < 0.01, "{small} vs {again}");
 }
+
+#[test]
+fn the_view_follows_the_running_node_out_of_sight() {
+    use bt_builder::exec::State;
+    use bt_builder::tree::NodeId;
+    use egui::Vec2;
+    use std::collections::{HashMap, HashSet};
+
+    struct Run {
+        tree: bt_builder::tree::Tree,
+        editor: bt_builder::ui::graph::GraphEditor,
+        running: Option<NodeId>,
+    }
+    let tree = bt_builder::format::mdsl::parse(&generated_tree(60)).unwrap();
+    let last = *tree.all_preorder().last().unwrap();
+    let mut h = egui_kittest::Harness::builder()
+        .with_size(Vec2::new(640.0, 420.0))
+        .build_ui_state(
+            |ui, r: &mut Run| {
+                let running = r.running;
+                let states = move |n: NodeId| (Some(n) == running).then_some(State::Running);
+                let empty = HashSet::new();
+                let findings = HashMap::new();
+                let input = bt_builder::ui::graph::GraphInput {
+                    tree: &r.tree,
+                    states: &states,
+                    changed: &empty,
+                    breakpoints: &empty,
+                    findings: &findings,
+                    names: &[],
+                };
+                r.editor.show(ui, &input);
+            },
+            Run {
+                tree,
+                editor: bt_builder::ui::graph::GraphEditor::new(),
+                running: None,
+            },
+        );
+    h.run_steps(4);
+    let view = h.state().editor.view_rect().unwrap();
+    let before = h.state().editor.node_rect(last).unwrap();
+    assert!(
+        !view.contains_rect(before),
+        "the last node starts out of view"
+    );
+    h.state_mut().running = Some(last);
+    h.run_steps(4);
+    let after = h.state().editor.node_rect(last).unwrap();
+    assert!(view.contains_rect(after), "{after:?} in {view:?}");
+}

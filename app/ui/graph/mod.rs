@@ -143,6 +143,7 @@ pub struct GraphEditor {
     stacked: HashSet<NodeId>,
     laid_for: Option<Vec2>,
     view_rect: Option<Rect>,
+    followed: Option<NodeId>,
     selected: Option<NodeId>,
     fit_pending: bool,
     layout_frozen: bool,
@@ -170,6 +171,7 @@ impl GraphEditor {
             stacked: HashSet::new(),
             laid_for: None,
             view_rect: None,
+            followed: None,
             selected: None,
             fit_pending: true,
             layout_frozen: false,
@@ -576,6 +578,28 @@ impl GraphEditor {
                 view_changed = true;
             }
             self.fit_pending = false;
+        }
+        // Follow the run: when the running node changes and is out of view, bring it to the centre
+        // (once per change, so panning away while it runs is not undone).
+        let running = tree
+            .all_preorder()
+            .into_iter()
+            .filter(|&n| (view.states)(n) == Some(State::Running))
+            .last();
+        if running != self.followed && self.press.is_none() {
+            self.followed = running;
+            if let Some(r) = running.and_then(|n| self.rects.get(&n)) {
+                let on_screen = Transform {
+                    origin: resp.rect.min,
+                    zoom: meta.zoom,
+                    pan: meta.pan,
+                }
+                .rect_to_screen(*r);
+                if !resp.rect.contains_rect(on_screen) {
+                    meta.pan += resp.rect.center() - on_screen.center();
+                    view_changed = true;
+                }
+            }
         }
         if resp.hovered() {
             let (scroll, zooming) = ui.input(|i| {
