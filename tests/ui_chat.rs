@@ -503,3 +503,54 @@ fn without_the_first_launch_demo_the_chat_starts_empty() {
     h.run_steps(5);
     assert!(h.state().chat_entries().is_empty());
 }
+
+#[test]
+fn compare_with_a_version_marks_only_what_changed_since_it() {
+    let server = TestServer::start(|_, _| Reply::completion("the demo must not call the model"));
+    let mut h = app_on_server(
+        StartOptions {
+            first_launch_demo: true,
+            ..no_session()
+        },
+        &server.url(),
+    );
+    until(&mut h, |e| {
+        e.iter().any(|x| matches!(x, ChatEntry::Accepted { .. }))
+    });
+    h.run_steps(2);
+    let v1 = h
+        .state_mut()
+        .chat_mut()
+        .session()
+        .conversation
+        .unwrap()
+        .versions[0]
+        .mdsl
+        .clone();
+    // A hand edit: one wait inserted after the PickUp.
+    let mut edited = String::new();
+    for line in v1.lines() {
+        edited.push_str(line);
+        edited.push('\n');
+        if line.contains("action [PickUp") {
+            let indent: String = line.chars().take_while(|c| c.is_whitespace()).collect();
+            edited.push_str(&format!("{indent}wait [100]\n"));
+        }
+    }
+    assert_ne!(edited, v1);
+    h.state_mut()
+        .open_tree_text("edited.mdsl", &edited)
+        .expect("the edited tree opens");
+    h.state_mut().compare_with_version(0);
+    h.run_steps(2);
+    let doc = h.state().document();
+    let marks = doc.changed_nodes();
+    assert_eq!(
+        marks.len(),
+        1,
+        "only the inserted node is marked: {marks:?}"
+    );
+    let id = *marks.iter().next().unwrap();
+    assert_eq!(doc.tree().node(id).kind.keyword(), "wait");
+    h.get_by_label("Compare…");
+}

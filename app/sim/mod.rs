@@ -22,8 +22,8 @@ pub use perception::{
     PerceptionSpec, Question, Scripted, PERCEPTION_SEED, PERSON,
 };
 pub use run::{
-    Deed, Evidence, Limit, Limits, Outcome, Setup, SimEvent, SimNote, SimRun, VisualRecord, CAFE_BOT_SKILLS,
-    CAFE_BOT_URDF, PHYSICS_PER_TICK, TICK_DT,
+    Deed, Evidence, Limit, Limits, Outcome, Setup, SimEvent, SimNote, SimRun, VisualRecord,
+    CAFE_BOT_SKILLS, CAFE_BOT_URDF, PHYSICS_PER_TICK, TICK_DT,
 };
 pub use situation::{
     resolve as resolve_situation, Arm, BringFrame, BringPose, Defaults, Hand, MotionMap, Resolved,

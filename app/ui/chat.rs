@@ -1040,7 +1040,47 @@ impl BtApp {
                     self.restore_version(i);
                 }
             }
+            let count = self.chat_versions_unverified().len();
+            ui.menu_button("Compare…", |ui| {
+                for i in 0..count {
+                    let label = format!("with v{}", i + 1);
+                    if ui
+                        .button(label)
+                        .on_hover_text("Outline in red what the current tree changed since this version")
+                        .clicked()
+                    {
+                        self.compare_with_version(i);
+                        ui.close();
+                    }
+                }
+            });
         });
+    }
+
+    /// Marks in the graph what the current tree changed since tree version `i` (by tree matching), without
+    /// loading that version: "compare with version N".
+    pub fn compare_with_version(&mut self, i: usize) {
+        let text = match &self.chat.conversation {
+            Some(c) => c.versions().get(i).map(|v| v.mdsl.clone()),
+            None => self
+                .chat
+                .restored
+                .as_ref()
+                .and_then(|d| d.versions.get(i).map(|v| v.mdsl.clone())),
+        };
+        let Some(text) = text else {
+            return;
+        };
+        match crate::format::mdsl::parse(&text) {
+            Ok(old) => {
+                self.doc.compare_with(old);
+                self.status = format!(
+                    "Outlined in red what changed since version {} of the tree.",
+                    i + 1
+                );
+            }
+            Err(e) => self.status = format!("Version {} does not parse: {e}", i + 1),
+        }
     }
 
     /// Loads the tree of chat line `entry` (a reply the verifier objected to) into the editor as a new
