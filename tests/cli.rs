@@ -41,7 +41,11 @@ fn check_passes_the_shipped_tree_and_exits_zero() {
         "scenes/cafe",
     ]);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
-    assert!(text(&o).contains("0 error(s), 1 warning(s)"), "{}", text(&o));
+    assert!(
+        text(&o).contains("0 error(s), 1 warning(s)"),
+        "{}",
+        text(&o)
+    );
     let o = run(&[
         "check",
         "scenes/wipe/trees/wipe_table.mdsl",
