@@ -32,6 +32,7 @@ mod situation;
 mod support;
 mod ui_app;
 mod ui_chat;
+mod ui_eval;
 mod ui_graph;
 mod ui_layout;
 mod ui_web;

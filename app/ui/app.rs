@@ -105,6 +105,9 @@ pub struct BtApp {
     use_vlm: bool,
     /// "Ask me": a person answers visual checks (see `ask.rs`); not kept in the session.
     ask_person: bool,
+    /// The "Evaluate" window (see `eval_panel.rs`).
+    #[cfg(not(target_arch = "wasm32"))]
+    eval: super::eval_panel::EvalPanel,
     scene_editor: super::scene_editor::SceneEditorState,
     recent: Vec<PathBuf>,
     pending_discard: Option<Pending>,
@@ -125,6 +128,12 @@ fn demo_scene() -> Scene {
 }
 
 impl BtApp {
+    /// The "Evaluate" window's state (tests fill in its fields as a user would type them).
+    #[cfg(not(target_arch = "wasm32"))]
+    pub fn eval_panel_mut(&mut self) -> &mut super::eval_panel::EvalPanel {
+        &mut self.eval
+    }
+
     /// Builds the app from eframe's creation context (installs the 3D viewport's GPU objects).
     pub fn new(cc: &eframe::CreationContext<'_>, start: StartOptions) -> BtApp {
         let has_gpu = match cc.wgpu_render_state.as_ref() {
@@ -214,6 +223,8 @@ impl BtApp {
             chat: chat::ChatState::new(restored.as_ref().and_then(|s| s.chat.clone())),
             use_vlm: restored.as_ref().is_some_and(|s| s.use_vlm),
             ask_person: false,
+            #[cfg(not(target_arch = "wasm32"))]
+            eval: Default::default(),
             scene_editor: Default::default(),
             recent: restored
                 .as_ref()
@@ -388,6 +399,14 @@ impl BtApp {
                     self.reset_run();
                     ui.close();
                 }
+            });
+            #[cfg(not(target_arch = "wasm32"))]
+            if ui.button("Evaluate…").clicked() {
+                self.eval.open = true;
+            }
+            #[cfg(target_arch = "wasm32")]
+            ui.menu_button("Evaluate…", |ui| {
+                ui.label("Evaluation runs natively: use the desktop app or `bt-builder eval SUITE --out DIR`.");
             });
             ui.separator();
             let playing = self.run.as_ref().is_some_and(|r| r.playing);
@@ -1284,6 +1303,8 @@ impl eframe::App for BtApp {
                 ctx.request_repaint();
             }
         }
+        #[cfg(not(target_arch = "wasm32"))]
+        self.eval.window(&ctx);
         egui::Panel::top("toolbar").show(ui, |ui| self.toolbar(ui));
         egui::Panel::bottom("status").show(ui, |ui| {
             ui.horizontal(|ui| {

@@ -4,6 +4,8 @@
 mod app;
 mod ask;
 mod document;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod eval_panel;
 pub mod graph;
 mod highlight;
 mod inspector;
