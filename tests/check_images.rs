@@ -22,7 +22,7 @@ use bt_builder::render::{
     write_png, Camera, IdImage, ObjectId, OffscreenRenderer, Part, Primitive, RenderScene, Shape,
 };
 use bt_builder::scene::Scene;
-use bt_builder::sim::{Deferred, GroundTruth, Setup, SimRun};
+use bt_builder::sim::{scene_of, Deferred, GroundTruth, Setup, SimRun, World};
 use bt_builder::vision::IMAGE_SIZE;
 use nalgebra::{Isometry3, Vector3};
 
@@ -444,4 +444,107 @@ fn removing_the_stain_fails_the_check_of_the_stained_cup() {
     // And the clean cup with coffee shows no stain pixels at all.
     let c = view_with(true);
     assert_eq!(measure(&c.scene, &c.camera, c.cup()).stain, 0);
+}
+
+/// The cafe scene's empty cup (`cup_2`) with `hidden` as its hidden properties, drawn by the simulator's
+/// world-to-picture conversion, and a camera looking down into it from above the table.
+fn stained_cup_view(hidden: serde_json::Value) -> (RenderScene, Camera, ObjectId) {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/cafe");
+    let scene = Scene::load_dir(dir).unwrap();
+    let mut value = scene.environment.to_value();
+    value["simulation"]["instances"]["cup_2"]["hidden"] = hidden;
+    let env = bt_builder::scene::Environment::from_value(value).unwrap();
+    let setup = Setup::with_cafe_bot(env, scene.actions).unwrap();
+    let world = World::build(&setup.env, setup.robot.clone(), &setup.skills).unwrap();
+    let i = world.object_index("cup_2").unwrap();
+    let c = world.object_center(i);
+    let camera = Camera::look_at(
+        nalgebra::Point3::new(c.x as f32 - 0.12, c.y as f32, c.z as f32 + 0.3),
+        nalgebra::Point3::new(c.x as f32, c.y as f32, c.z as f32 - 0.03),
+    )
+    .with_fovy_degrees(35.0);
+    (scene_of(&world, None), camera, ObjectId::object(i))
+}
+
+/// Mean absolute colour change (8-bit, over the channels) the stain makes on the cup's pixels.
+fn stain_change(hidden: serde_json::Value) -> f64 {
+    let (scene, camera, cup) = stained_cup_view(hidden);
+    let stain_id = cup.with_part(Part::Stain);
+    let clean = without(&scene, stain_id);
+    let cup_px = ids(&clean, &camera);
+    let (a, b) = (colour(&scene, &camera), colour(&clean, &camera));
+    let mut d = 0.0;
+    let mut n = 0usize;
+    for (i, id) in cup_px.ids.iter().enumerate() {
+        if id.same_thing(cup) {
+            d += (0..3)
+                .map(|c| (a[4 * i + c] as f64 - b[4 * i + c] as f64).abs())
+                .sum::<f64>()
+                / 3.0;
+            n += 1;
+        }
+    }
+    assert!(n > 1000, "the cup shows only {n} pixels");
+    d / n as f64
+}
+
+#[test]
+fn a_stain_of_strength_zero_draws_no_stain_pixels() {
+    let count = |hidden| {
+        let (scene, camera, cup) = stained_cup_view(hidden);
+        ids(&scene, &camera).count(|id| id == cup.with_part(Part::Stain))
+    };
+    let plain = count(serde_json::json!({ "contains_liquid": false, "stained": true }));
+    assert!(plain > 200, "the default stain shows only {plain} pixels");
+    let zero = count(serde_json::json!({
+        "contains_liquid": false, "stained": true, "stain_strength": 0.0
+    }));
+    assert_eq!(zero, 0, "strength 0 still draws {zero} stain pixels");
+}
+
+#[test]
+fn a_stronger_stain_changes_the_cup_more_than_a_weaker_one() {
+    let at = |s: f64| {
+        stain_change(serde_json::json!({
+            "contains_liquid": false, "stained": true, "stain_strength": s
+        }))
+    };
+    let (weak, strong) = (at(0.25), at(1.0));
+    assert!(weak > 0.0, "a weak stain changes nothing");
+    assert!(
+        strong > weak * 1.5,
+        "strength 1 changes the cup by {strong:.2} levels, strength 0.25 by {weak:.2}"
+    );
+    // Without a strength the stain looks as it always did: as strength 1.
+    let absent = stain_change(serde_json::json!({ "contains_liquid": false, "stained": true }));
+    assert!((absent - strong).abs() < 1e-9, "{absent} vs {strong}");
+}
+
+#[test]
+fn a_blue_stain_colour_makes_the_stain_pixels_bluer() {
+    // Blueness (blue minus the mean of red and green) of the stain pixels.
+    let blueness = |hidden| {
+        let (scene, camera, cup) = stained_cup_view(hidden);
+        let px = ids(&scene, &camera);
+        let rgb = colour(&scene, &camera);
+        let mut sum = 0.0;
+        let mut n = 0usize;
+        for (i, &id) in px.ids.iter().enumerate() {
+            if id == cup.with_part(Part::Stain) {
+                let p = &rgb[4 * i..4 * i + 3];
+                sum += p[2] as f64 - (p[0] as f64 + p[1] as f64) / 2.0;
+                n += 1;
+            }
+        }
+        assert!(n > 200, "only {n} stain pixels");
+        sum / n as f64
+    };
+    let brown = blueness(serde_json::json!({ "contains_liquid": false, "stained": true }));
+    let blue = blueness(serde_json::json!({
+        "contains_liquid": false, "stained": true, "stain_color": "#2060ff"
+    }));
+    assert!(
+        blue > brown + 20.0,
+        "blue stain blueness {blue:.1}, default {brown:.1}"
+    );
 }

@@ -9,8 +9,43 @@ use nalgebra::{Isometry3, Point3, Vector3};
 /// Coffee brown, linear RGB.
 const COFFEE: [f32; 4] = [0.11, 0.045, 0.015, 1.0];
 
-/// Dried coffee, linear RGBA; alpha is the densest coverage of the stain pattern.
+/// Dried coffee, linear RGBA; alpha is the densest coverage of the stain pattern. This is the stain of
+/// strength 1 and of an instance that gives no `stain_strength`.
 const STAIN: [f32; 4] = [0.24, 0.11, 0.04, 0.9];
+
+/// An sRGB `#rrggbb` colour as linear RGB, or `None` if it is not one.
+fn hex_linear(text: &str) -> Option<[f32; 3]> {
+    let hex = text.trim().strip_prefix('#')?;
+    if hex.len() != 6 || !hex.bytes().all(|b| b.is_ascii_hexdigit()) {
+        return None;
+    }
+    let channel = |i: usize| -> Option<f32> {
+        let c = u8::from_str_radix(hex.get(i..i + 2)?, 16).ok()? as f32 / 255.0;
+        Some(if c <= 0.04045 {
+            c / 12.92
+        } else {
+            ((c + 0.055) / 1.055).powf(2.4)
+        })
+    };
+    Some([channel(0)?, channel(2)?, channel(4)?])
+}
+
+/// The stain colour of object `o` (linear RGBA): its hidden `stain_color` (else dried coffee) with the
+/// densest coverage scaled by its hidden `stain_strength` (0 to 1; absent: 1, today's look). A colour
+/// that is not `#rrggbb` falls back to coffee, since a picture cannot report an error.
+fn stain_color(o: &ObjectBody) -> [f32; 4] {
+    let rgb = o
+        .stain_color
+        .as_deref()
+        .and_then(hex_linear)
+        .unwrap_or([STAIN[0], STAIN[1], STAIN[2]]);
+    let strength = o
+        .stain_strength
+        .filter(|s| s.is_finite())
+        .unwrap_or(1.0)
+        .clamp(0.0, 1.0) as f32;
+    [rgb[0], rgb[1], rgb[2], STAIN[3] * strength]
+}
 
 fn f32s(iso: &Isometry3<f64>) -> Isometry3<f32> {
     iso.cast::<f32>()
@@ -232,11 +267,12 @@ fn object_primitives(
                 Primitive::liquid_in_cup(center, r, h, fill, COFFEE)
                     .with_id(id.with_part(Part::Liquid)),
             );
-        } else if o.stained {
+        } else if o.stained && stain_color(o)[3] > 0.0 {
             // Dried coffee on the bottom: a ring and blotches, the white cup showing between them. Empty,
-            // but it has held coffee.
+            // but it has held coffee. Strength 0 means no stain at all.
             out.push(
-                Primitive::stain_in_cup(center, r, h, STAIN).with_id(id.with_part(Part::Stain)),
+                Primitive::stain_in_cup(center, r, h, stain_color(o))
+                    .with_id(id.with_part(Part::Stain)),
             );
         }
     } else {

@@ -120,6 +120,10 @@ pub struct ObjectBody {
     pub liquid_kind: String,
     /// A stain left by an earlier drink: the cup is empty but looks used.
     pub stained: bool,
+    /// The hidden `stain_strength` (0 to 1: how dense the stain's film is; 0 draws none), if given.
+    pub stain_strength: Option<f64>,
+    /// The hidden `stain_color` (`#rrggbb`, sRGB), if given; the renderer falls back to coffee brown.
+    pub stain_color: Option<String>,
     /// Its rapier body (dynamic, or kinematic while held).
     pub handle: RigidBodyHandle,
 }
@@ -443,6 +447,10 @@ impl World {
                         .unwrap_or("coffee")
                         .to_string(),
                     stained: hidden("stained").and_then(|v| v.as_bool()).unwrap_or(false),
+                    stain_strength: hidden("stain_strength").and_then(|v| v.as_f64()),
+                    stain_color: hidden("stain_color")
+                        .and_then(|v| v.as_str())
+                        .map(str::to_string),
                     handle,
                 });
             }
