@@ -778,3 +778,20 @@ fn eval_refuses_sampling_options_out_of_range() {
         assert!(err.contains(opt), "{err}");
     }
 }
+
+#[test]
+fn a_stopped_run_starts_no_trial_and_a_later_run_does_them() {
+    let dir = temp_dir("stop");
+    let suite = truth_suite(&dir, 2);
+    let out = dir.join("out");
+    let mut o = EvalOptions::new(&out);
+    o.stop = Some(std::sync::Arc::new(std::sync::atomic::AtomicBool::new(
+        true,
+    )));
+    let r = run_suite(&suite, &o, &ModelSource::None, &quiet).unwrap();
+    assert_eq!((r.ran, r.left), (0, 6), "stopped before any trial");
+    assert!(r.records.is_empty());
+    o.stop = None;
+    let r = run_suite(&suite, &o, &ModelSource::None, &quiet).unwrap();
+    assert_eq!((r.ran, r.left, r.records.len()), (6, 0, 6));
+}

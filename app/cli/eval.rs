@@ -220,6 +220,7 @@ fn run_eval(c: &EvalCommand) -> i32 {
         max_checks: c.max_checks,
         prompts: c.prompts.clone(),
         robot: c.robot.clone(),
+        stop: None,
     };
     let bar = std::io::stderr().is_terminal();
     let progress = |d: usize, n: usize| {

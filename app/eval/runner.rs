@@ -85,6 +85,9 @@ pub struct EvalOptions {
     pub prompts: Option<PathBuf>,
     /// A robot folder instead of the built-in cafe_bot.
     pub robot: Option<PathBuf>,
+    /// Set to stop the run: no new trial starts (those running finish and are stored; the rest are left
+    /// for a later run, which resumes from the stored ones). The app's Cancel sets it.
+    pub stop: Option<std::sync::Arc<AtomicBool>>,
 }
 
 impl EvalOptions {
@@ -109,6 +112,7 @@ impl EvalOptions {
             max_checks: l.max_model_calls,
             prompts: None,
             robot: None,
+            stop: None,
         }
     }
 }
@@ -122,7 +126,7 @@ pub struct EvalOutcome {
     pub ran: usize,
     /// Trials found finished and skipped.
     pub skipped: usize,
-    /// Trials left undone by the run's budget (model calls or tokens).
+    /// Trials left undone by the run's budget (model calls or tokens) or by its stop flag.
     pub left: usize,
     /// Trials that could not be run (the model unreachable, a scene that cannot be built), with why.
     pub errors: Vec<String>,
@@ -609,7 +613,8 @@ pub fn run_suite(
                 loop {
                     let i = next.fetch_add(1, Ordering::SeqCst);
                     let Some(job) = todo.get(i) else { break };
-                    if shared.budget_hit.load(Ordering::SeqCst) {
+                    let stopped = opts.stop.as_ref().is_some_and(|f| f.load(Ordering::SeqCst));
+                    if stopped || shared.budget_hit.load(Ordering::SeqCst) {
                         left.fetch_add(1, Ordering::SeqCst);
                         continue;
                     }

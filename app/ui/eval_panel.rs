@@ -2,10 +2,9 @@
 //! does, with a progress bar fed from a channel, then shows k/N per criterion and opens the HTML report
 //! with the system's opener.
 //!
-//! The run is [`crate::eval::run_suite`] on a worker thread; the UI never blocks. `run_suite` has no stop
-//! hook, so Cancel only detaches: the window stops following the run and does not write `results.json`
-//! or the report; trials already finished stay stored in the folder (a later run resumes from them), and
-//! the trials in flight finish in the background.
+//! The run is [`crate::eval::run_suite`] on a worker thread; the UI never blocks. Cancel sets the run's
+//! stop flag ([`EvalOptions::stop`]): no new trial starts, the trials in flight finish and are stored, and
+//! `results.json` and the report are not written; a later run resumes from the stored trials.
 
 use crate::eval::{run_suite, stats, store, EvalOptions, ModelSource, Suite};
 use std::path::{Path, PathBuf};
@@ -104,10 +103,11 @@ impl EvalPanel {
         self.finished = None;
         self.progress = None;
         match self.options() {
-            Ok((suite, opts)) => {
+            Ok((suite, mut opts)) => {
                 let (tx, rx) = channel();
                 let cancelled = Arc::new(AtomicBool::new(false));
                 let flag = cancelled.clone();
+                opts.stop = Some(cancelled.clone());
                 let wake = Arc::new(wake);
                 std::thread::spawn(move || {
                     let ptx = Mutex::new(tx.clone());
