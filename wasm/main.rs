@@ -268,6 +268,14 @@ mod web {
             self.with_app(|a| a.set_perception(kind))?.map_err(err)
         }
 
+        /// Answers the visual check a person is being asked (`setPerception("ask")`) as the window's
+        /// Yes / No do; the head-camera image, once rendered, is kept as the answer's evidence. Throws
+        /// when no question waits for a person.
+        #[wasm_bindgen(js_name = answerCheck)]
+        pub fn answer_check(&self, yes: bool) -> Result<(), JsValue> {
+            self.with_app(|a| a.answer_person(yes))?.map_err(err)
+        }
+
         /// Points the chat and VLM visual checks at an OpenAI-compatible server (`…/v1`). The key, when
         /// given, stays in memory and the tab's sessionStorage, never in a saved file.
         #[wasm_bindgen(js_name = setModel)]

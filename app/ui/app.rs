@@ -23,7 +23,7 @@ pub use chat::{ChatSession, ChatState, Entry as ChatEntry, ModelSettings, Provid
 mod web;
 #[cfg(target_arch = "wasm32")]
 #[path = "web_browser.rs"]
-mod web_browser;
+pub(super) mod web_browser;
 
 /// The built-in cafe demo, embedded so the app opens on it anywhere (the files in `scenes/cafe`).
 pub mod demo {

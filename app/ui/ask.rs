@@ -4,8 +4,8 @@
 //!
 //! The run waits through the same mechanism as a VLM's answer ([`crate::sim::Deferred`]): nothing moves
 //! until the person answers. Natively the head-camera image is rendered on a worker thread (as the VLM
-//! path does) and kept as the answer's evidence; in the browser the view is drawn live by the viewport's
-//! renderer and the answer carries no image.
+//! path does) and kept as the answer's evidence; in the browser it is rendered through the page's GPU
+//! device and read back without blocking (as the browser's VLM path does), and kept the same way.
 
 use super::run_state::{PerceptionKind, RunState};
 use crate::sim::{Evidence, Judgement, PendingQuestion, PERSON};
@@ -40,7 +40,8 @@ impl PersonAsk {
         PersonAsk {
             picture: if job.is_none() {
                 Some(Err(
-                    "the browser draws the view live; no image is kept".into()
+                    "no GPU device for the camera image: the view is drawn live; no image is kept"
+                        .into(),
                 ))
             } else {
                 None
@@ -92,10 +93,10 @@ fn start_render(
 
 #[cfg(target_arch = "wasm32")]
 fn start_render(
-    _q: &PendingQuestion,
-    _wake: impl Fn() + Send + 'static,
+    q: &PendingQuestion,
+    wake: impl Fn() + Send + 'static,
 ) -> Option<Receiver<Result<Picture, String>>> {
-    None
+    super::app::web_browser::person_picture(q, wake)
 }
 
 /// Renders the head camera on the calling (worker) thread with one renderer per app, opened once.

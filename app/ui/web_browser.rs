@@ -358,7 +358,9 @@ impl BtApp {
     /// node definitions, the simulated world's object instances, and the verifier's and the scene
     /// check's findings (`{locations, objects, assets, definitions, world_objects, tree_errors,
     /// tree_warnings, scene_errors}`), so a page can see which scene files were opened and whether the
-    /// tree verifies on them.
+    /// tree verifies on them; and the visual checks answered so far with their kept images
+    /// (`visual_records: [{tick, question, by, reply, png_bytes, png_width, png_height}]`) and the image
+    /// state of a question a person is being asked (`person_image`: `rendering`, `ready` or why not).
     pub fn scene_facts(&self) -> serde_json::Value {
         use crate::verify::Severity;
         let env = &self.doc.scene.environment;
@@ -389,7 +391,50 @@ impl BtApp {
                     .collect()
             })
             .unwrap_or_default();
+        // The person's question and its image: `rendering`, `ready` or why there is none.
+        let person_image =
+            self.run
+                .as_ref()
+                .and_then(|r| r.person.as_ref())
+                .map(|a| match &a.picture {
+                    None => "rendering".to_string(),
+                    Some(Ok(_)) => "ready".to_string(),
+                    Some(Err(e)) => e.clone(),
+                });
+        // Visual checks answered from outside (a model or a person), with the image each answer kept.
+        let visual_records: Vec<serde_json::Value> = self
+            .run
+            .as_ref()
+            .map(|r| {
+                r.run
+                    .visual_records()
+                    .iter()
+                    .map(|v| {
+                        let png = v.evidence.as_ref().map(|e| e.image_png.as_slice());
+                        let size = png
+                            .filter(|p| p.len() >= 24 && &p[1..4] == b"PNG")
+                            .map(|p| {
+                                let be = |i: usize| {
+                                    u32::from_be_bytes([p[i], p[i + 1], p[i + 2], p[i + 3]])
+                                };
+                                (be(16), be(20))
+                            });
+                        serde_json::json!({
+                            "tick": v.tick,
+                            "question": v.question,
+                            "by": v.evidence.as_ref().map(|e| e.model.clone()),
+                            "reply": v.evidence.as_ref().map(|e| e.reply.clone()),
+                            "png_bytes": png.map(|p| p.len()).unwrap_or(0),
+                            "png_width": size.map(|s| s.0),
+                            "png_height": size.map(|s| s.1),
+                        })
+                    })
+                    .collect()
+            })
+            .unwrap_or_default();
         serde_json::json!({
+            "person_image": person_image,
+            "visual_records": visual_records,
             "locations": env.location_names(),
             "objects": env.object_names(),
             "assets": env.asset_names(),
@@ -549,24 +594,82 @@ fn start_head_camera_render(
 
 /// A VLM visual check in the browser: renders the head camera through the app's device, reads the image
 /// back without blocking (polled on later turns of the event loop), and asks the model.
-pub(super) async fn visual_check(
-    pending: crate::sim::PendingQuestion,
-    provider: std::sync::Arc<crate::model::Provider>,
-    prompts: crate::planner::PromptSet,
-) -> Result<(crate::sim::Judgement, crate::sim::Evidence), String> {
-    use crate::vision::{evidence, failure_message, judgement_of, request_for, IMAGE_SIZE};
-    let (mut readback, device) = start_head_camera_render(&pending)?;
+/// Reads a head-camera render back without blocking: polls on later turns of the browser's event loop
+/// for up to 20 s.
+async fn read_back(
+    mut readback: crate::render::Readback,
+    device: &wgpu::Device,
+) -> Result<Vec<u8>, String> {
     let mut waited = 0;
-    let rgba = loop {
-        if let Some(r) = readback.try_take(&device) {
-            break r.map_err(|e| format!("reading the head camera image back: {e}"))?;
+    loop {
+        if let Some(r) = readback.try_take(device) {
+            return r.map_err(|e| format!("reading the head camera image back: {e}"));
         }
         if waited > 20_000 {
             return Err("the head camera image did not come back from the GPU within 20 s".into());
         }
         sleep_ms(10).await;
         waited += 10;
-    };
+    }
+}
+
+/// "Ask me" perception in the browser: renders the question's head camera through the app's device (as
+/// a VLM check does), reads it back without blocking, and sends the picture (RGBA for the window, PNG
+/// for the answer's evidence in the trace) on the returned channel; `wake` repaints once it is there.
+/// `None` when the page gave the app no GPU device (the window then draws the view live, and the answer
+/// carries no image).
+pub(in crate::ui) fn person_picture(
+    q: &crate::sim::PendingQuestion,
+    wake: impl Fn() + Send + 'static,
+) -> Option<mpsc::Receiver<Result<crate::ui::ask::Picture, String>>> {
+    if !GPU.with(|g| g.borrow().is_some()) {
+        return None;
+    }
+    let (tx, rx) = mpsc::channel();
+    let started = start_head_camera_render(q);
+    wasm_bindgen_futures::spawn_local(async move {
+        let picture = async {
+            let (readback, device) = started?;
+            let rgba = read_back(readback, &device).await?;
+            let (width, height) = crate::vision::IMAGE_SIZE;
+            let png = crate::render::encode_png(width, height, &rgba).map_err(|e| e.to_string())?;
+            Ok(crate::ui::ask::Picture {
+                width,
+                height,
+                rgba,
+                png,
+            })
+        }
+        .await;
+        let _ = tx.send(picture);
+        wake();
+    });
+    Some(rx)
+}
+
+impl BtApp {
+    /// Answers the visual check a person is being asked ("ask me" perception) as the window's Yes / No
+    /// buttons do, with the head-camera image as evidence once it has been rendered; for the JavaScript
+    /// handle. An error when no question is waiting for a person.
+    pub fn answer_person(&mut self, yes: bool) -> Result<(), String> {
+        let run = self
+            .run
+            .as_mut()
+            .filter(|r| r.person.is_some())
+            .ok_or("no visual check is waiting for a person's answer")?;
+        crate::ui::ask::answer(run, yes);
+        Ok(())
+    }
+}
+
+pub(super) async fn visual_check(
+    pending: crate::sim::PendingQuestion,
+    provider: std::sync::Arc<crate::model::Provider>,
+    prompts: crate::planner::PromptSet,
+) -> Result<(crate::sim::Judgement, crate::sim::Evidence), String> {
+    use crate::vision::{evidence, failure_message, judgement_of, request_for, IMAGE_SIZE};
+    let (readback, device) = start_head_camera_render(&pending)?;
+    let rgba = read_back(readback, &device).await?;
     let (w, h) = IMAGE_SIZE;
     let png = crate::render::encode_png(w, h, &rgba).map_err(|e| e.to_string())?;
     let req = request_for(&prompts, &pending, &png);

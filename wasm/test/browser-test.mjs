@@ -1,7 +1,7 @@
 // The browser test of the web build: serves the built folder on 127.0.0.1, opens it in Debian's headless
 // Chromium (driven by playwright-core, never a downloaded browser), waits for the first frame, runs the
 // cafe demo through the JavaScript handle until the tree succeeds, opens a folder of published-layout
-// scene files through the handle, opens a demo link that autoplays
+// scene files through the handle, answers an "ask me" visual check (its camera image kept), opens a demo link that autoplays
 // another scene, and saves screenshots of the viewport and the tree. Any panic, page error or console
 // error fails it. Prints the .wasm size (raw and gzip) and the time from page load to the first frame.
 //
@@ -409,7 +409,8 @@ async function main() {
         calls.map((c) => `"${c.question}" → ${c.answer}`).join(", "),
     );
     check(vlm.state.root === "succeeded", `the tree succeeds on the model's answers: ${vlm.state.errors.join("; ")}`);
-    check(calls.length >= 4, `the model was asked each visual check (${calls.length})`);
+    // The stand-in's script: the goal (no), the cup's liquid (no: thrown away), the goal again (yes).
+    check(calls.length >= 3, `the model was asked each visual check (${calls.length})`);
     check(visual.length === calls.length, `each answer is in the chat (${visual.length} of ${calls.length})`);
     for (const c of calls) {
       const im = c.image;
@@ -431,9 +432,12 @@ async function main() {
       const bt = window.btBuilder;
       bt.loadScene("cafe");
       bt.setTreeText("root {\n    wait [100]\n}\n");
+      // The chat may already hold outcomes (the first launch replays the shipped recording): wait for a new one.
+      const outcomes = (s) => s.chat.filter((e) => e.Accepted || e.Error || e.Rejected).length;
+      const seen = outcomes(bt.state());
       bt.handle.useReplay();
       bt.handle.sendChat("");
-      return bt.waitFor((s) => s.chat.some((e) => e.Accepted || e.Error || e.Rejected), 60000);
+      return bt.waitFor((s) => outcomes(s) > seen, 60000);
     });
     const outcome = replay.chat.filter((e) => e.Accepted || e.Error || e.Rejected).pop();
     console.log(`offline chat demo: ${JSON.stringify(outcome).slice(0, 160)}; the tree has ${replay.nodes.length} nodes`);
@@ -521,7 +525,42 @@ async function main() {
     check(!p.panicked, "no panic after opening the published files");
     summary.published = { status: p.status, ticks: p.ended.tick, root: p.ended.root };
 
-    // 7. A demo link: another scene, autoplay.
+    // 7. "Ask me" perception: the run stops at the first visual check, the head camera is rendered through
+    //    the page's device and read back; the person's answer keeps that image as its evidence.
+    const asked = await page.evaluate(async () => {
+      const bt = window.btBuilder;
+      bt.loadScene("cafe");
+      bt.handle.setPerception("ask");
+      bt.step(4000);
+      const waiting = bt.state();
+      const shown = await bt.waitFor((s) => s.person_image !== null && s.person_image !== "rendering", 30000);
+      bt.handle.answerCheck(true);
+      const answered = bt.state();
+      let again = null;
+      try {
+        bt.handle.answerCheck(true);
+      } catch (e) {
+        again = e.message;
+      }
+      bt.handle.setPerception("truth");
+      return { waiting, shown, answered, again, panicked: bt.hasPanicked() };
+    });
+    const rec = asked.answered.visual_records[asked.answered.visual_records.length - 1];
+    console.log(
+      `ask me: waiting ${asked.waiting.waiting} at tick ${asked.waiting.tick}; image ${asked.shown.person_image}; ` +
+        `answer kept: ${JSON.stringify(rec)}`,
+    );
+    check(asked.waiting.perception === "ask" && asked.waiting.waiting, "the run waits for the person's answer");
+    check(asked.shown.person_image === "ready", `the head-camera image is rendered: ${asked.shown.person_image}`);
+    check(rec && rec.by === "person" && rec.reply === "yes", `the person's answer is in the trace: ${JSON.stringify(rec)}`);
+    check(rec.png_width === 512 && rec.png_height === 384, `the answer keeps a 512x384 PNG (${rec.png_width}x${rec.png_height})`);
+    check(rec.png_bytes > 2000, `the kept image is not empty (${rec.png_bytes} bytes)`);
+    check(!asked.answered.waiting, "the answered run goes on");
+    check(/no visual check is waiting/.test(asked.again || ""), `a second answer is refused: ${asked.again}`);
+    check(!asked.panicked, "no panic in ask-me perception");
+    summary.ask = { png_bytes: rec.png_bytes };
+
+    // 8. A demo link: another scene, autoplay.
     const link = await openPage(browser, problems, "link");
     await link.goto(`${server.url}/?scene=coffee&tree=make_coffee&autoplay=1&speed=64&session=0`, {
       waitUntil: "load",
@@ -541,7 +580,7 @@ async function main() {
     await browser.close();
   }
 
-  // 8. WebGPU where this Chromium has it (SwiftShader's adapter behind a flag): the same app on it.
+  // 9. WebGPU where this Chromium has it (SwiftShader's adapter behind a flag): the same app on it.
   if (args.webgpu) {
     // SwiftShader's WebGPU adapter, and Vulkan (SwiftShader) for the canvas: with ANGLE's default GL the
     // GPU process cannot make the WebGPU canvas's shared image and the device is lost after one frame.
