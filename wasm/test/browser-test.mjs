@@ -427,24 +427,7 @@ async function main() {
     await page.screenshot({ path: vlmShot });
     console.log(`screenshot: ${vlmShot}`);
 
-    // 5. The offline chat demo: the built-in recording answers the typed-in instruction with a tree.
-    const replay = await page.evaluate(async () => {
-      const bt = window.btBuilder;
-      bt.loadScene("cafe");
-      bt.setTreeText("root {\n    wait [100]\n}\n");
-      // The chat may already hold outcomes (the first launch replays the shipped recording): wait for a new one.
-      const outcomes = (s) => s.chat.filter((e) => e.Accepted || e.Error || e.Rejected).length;
-      const seen = outcomes(bt.state());
-      bt.handle.useReplay();
-      bt.handle.sendChat("");
-      return bt.waitFor((s) => outcomes(s) > seen, 60000);
-    });
-    const outcome = replay.chat.filter((e) => e.Accepted || e.Error || e.Rejected).pop();
-    console.log(`offline chat demo: ${JSON.stringify(outcome).slice(0, 160)}; the tree has ${replay.nodes.length} nodes`);
-    check(outcome.Accepted, `the recorded reply becomes a tree version: ${JSON.stringify(outcome)}`);
-    check(replay.nodes.length > 5, `the replayed tree is loaded (${replay.nodes.length} nodes)`);
-
-    // 6. A folder of published files, opened through the handle's openFiles (the code File > Open files…
+    // 5. A folder of published files, opened through the handle's openFiles (the code File > Open files…
     //    and dropped files use): two environment candidates are refused and change nothing; the two files
     //    make a scene whose world is derived, the paper-shaped tree verifies on it and runs.
     const published = await page.evaluate(
@@ -525,7 +508,7 @@ async function main() {
     check(!p.panicked, "no panic after opening the published files");
     summary.published = { status: p.status, ticks: p.ended.tick, root: p.ended.root };
 
-    // 7. "Ask me" perception: the run stops at the first visual check, the head camera is rendered through
+    // 6. "Ask me" perception: the run stops at the first visual check, the head camera is rendered through
     //    the page's device and read back; the person's answer keeps that image as its evidence.
     const asked = await page.evaluate(async () => {
       const bt = window.btBuilder;
@@ -559,6 +542,29 @@ async function main() {
     check(/no visual check is waiting/.test(asked.again || ""), `a second answer is refused: ${asked.again}`);
     check(!asked.panicked, "no panic in ask-me perception");
     summary.ask = { png_bytes: rec.png_bytes };
+
+    // 7. The offline chat demo: the built-in recording answers the typed-in instruction with a tree.
+    //    On a page of its own: the first launch replays the shipped recording into the chat, and a chat
+    //    that already holds that version asks about the hand-edited tree instead; the demo link
+    //    (scene=cafe&replay=1) opens without it, as the offline demo does.
+    const demo = await openPage(browser, problems, "replay");
+    await demo.goto(`${server.url}/?scene=cafe&replay=1&session=0`, { waitUntil: "load" });
+    await firstFrame(demo);
+    const replay = await demo.evaluate(async () => {
+      const bt = window.btBuilder;
+      bt.setTreeText("root {\n    wait [100]\n}\n");
+      // The chat may already hold outcomes (the first launch replays the shipped recording): wait for a new one.
+      const outcomes = (s) => s.chat.filter((e) => e.Accepted || e.Error || e.Rejected).length;
+      const seen = outcomes(bt.state());
+      bt.handle.useReplay();
+      bt.handle.sendChat("");
+      return bt.waitFor((s) => outcomes(s) > seen, 60000);
+    });
+    const outcome = replay.chat.filter((e) => e.Accepted || e.Error || e.Rejected).pop();
+    console.log(`offline chat demo: ${JSON.stringify(outcome).slice(0, 160)}; the tree has ${replay.nodes.length} nodes`);
+    check(outcome.Accepted, `the recorded reply becomes a tree version: ${JSON.stringify(outcome)}`);
+    check(replay.nodes.length > 5, `the replayed tree is loaded (${replay.nodes.length} nodes)`);
+    await demo.close();
 
     // 8. A demo link: another scene, autoplay.
     const link = await openPage(browser, problems, "link");
