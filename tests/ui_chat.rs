@@ -412,9 +412,9 @@ fn shipped_recording() -> (String, String, String) {
     (text, reply, rec["note"].as_str().unwrap().to_string())
 }
 
-#[test]
-fn a_first_launch_replays_the_shipped_demo_conversation_as_version_1() {
-    // The server only proves that nothing is sent: the demo must not reach any model.
+/// The app on a first launch with the shipped demo conversation played back (version 1 accepted), and the
+/// local server its model settings point at (which the demo must never call).
+fn first_launch() -> (TestServer, Harness<'static, BtApp>) {
     let server = TestServer::start(|_, _| Reply::completion("the demo must not call the model"));
     let mut h = app_on_server(
         StartOptions {
@@ -427,6 +427,13 @@ fn a_first_launch_replays_the_shipped_demo_conversation_as_version_1() {
         e.iter().any(|x| matches!(x, ChatEntry::Accepted { .. }))
     });
     h.run_steps(2);
+    (server, h)
+}
+
+#[test]
+fn a_first_launch_replays_the_shipped_demo_conversation_as_version_1() {
+    // The server only proves that nothing is sent: the demo must not reach any model.
+    let (server, mut h) = first_launch();
     let (query, reply, note) = shipped_recording();
     assert!(note.starts_with("Hand-written example"), "{note}");
     let entries = h.state().chat_entries().to_vec();
@@ -506,18 +513,7 @@ fn without_the_first_launch_demo_the_chat_starts_empty() {
 
 #[test]
 fn compare_with_a_version_marks_only_what_changed_since_it() {
-    let server = TestServer::start(|_, _| Reply::completion("the demo must not call the model"));
-    let mut h = app_on_server(
-        StartOptions {
-            first_launch_demo: true,
-            ..no_session()
-        },
-        &server.url(),
-    );
-    until(&mut h, |e| {
-        e.iter().any(|x| matches!(x, ChatEntry::Accepted { .. }))
-    });
-    h.run_steps(2);
+    let (_server, mut h) = first_launch();
     let v1 = h
         .state_mut()
         .chat_mut()
