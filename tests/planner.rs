@@ -1,6 +1,7 @@
 //! The planner: prompts, reply parsing, the goal-check template, the conversation, visual answers, and
 //! the `prompt` command.
 
+use super::support::cli::{bt, out};
 use bt_builder::format::mdsl;
 use bt_builder::model::{ChatRequest, Message, Part, Role};
 use bt_builder::planner::{
@@ -12,7 +13,7 @@ use bt_builder::scene::Scene;
 use proptest::prelude::*;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Command;
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -1171,23 +1172,6 @@ fn visual_answers_are_read_in_their_usual_forms() {
 
 // ---------------------------------------------------------------------------------------------------
 // The `prompt` command
-
-fn bt(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_bt-builder"))
-        .current_dir(root())
-        .env_remove("BT_BUILDER_PROMPTS")
-        .args(args)
-        .output()
-        .expect("runs")
-}
-
-fn out(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
 
 #[test]
 fn prompt_prints_the_messages_as_text() {

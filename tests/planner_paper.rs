@@ -4,6 +4,7 @@
 //! that must not run. The published files themselves are never copied here: the test folders are
 //! written below in the same layout, in our own words.
 
+use super::support::cli::{bt, out};
 use bt_builder::model::{ChatReply, ChatRequest, Exchange, Message, Recording, Role};
 use bt_builder::planner::{
     build_plan_messages_with, load_prompts, PromptPart, PromptSet, DEFAULT_TEMPERATURE,
@@ -11,7 +12,7 @@ use bt_builder::planner::{
 };
 use bt_builder::scene::Scene;
 use std::path::PathBuf;
-use std::process::{Command, Output};
+use std::process::Output;
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -274,25 +275,6 @@ fn both_names_of_one_part_or_a_missing_plan_part_are_errors() {
     std::fs::write(dir.join("query.txt"), "Start working. [ENVIRONMENT]").unwrap();
     let e = PromptSet::load_dir(&dir).unwrap_err();
     assert!(e.to_string().contains("[INSTRUCTION]"), "{e}");
-}
-
-fn bt(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_bt-builder"))
-        .current_dir(root())
-        .env_remove("BT_BUILDER_PROMPTS")
-        .env_remove("OPENAI_API_KEY")
-        .env_remove("OPENAI_BASE_URL")
-        .args(args)
-        .output()
-        .expect("runs")
-}
-
-fn out(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
 }
 
 #[test]

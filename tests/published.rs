@@ -3,6 +3,7 @@
 //! argument addressing (name, alias, position, role), `current_loc`, and the paper's tree run on such a
 //! folder. The folder `tests/published/` is written here in the published files' shape (no copy of them).
 
+use super::support::cli::{bt, out};
 use bt_builder::actions::ActionSet;
 use bt_builder::exec::State;
 use bt_builder::format::mdsl;
@@ -14,7 +15,6 @@ use bt_builder::sim::{Setup, SimRun, SkillMap, StepKind};
 use bt_builder::tree::{Arg, Call};
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
 fn fixture() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/published")
@@ -548,22 +548,6 @@ fn the_shipped_mapping_runs_both_goal_checks() {
         .any(|st| st.kind == StepKind::Navigation && st.text("to") == Some("bin_spot")));
     assert!(steps.iter().any(|st| st.kind == StepKind::Perception
         && st.text("question") == Some("the mug is in the waste bin")));
-}
-
-fn bt(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_bt-builder"))
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .args(args)
-        .output()
-        .expect("runs")
-}
-
-fn out(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
 }
 
 #[test]

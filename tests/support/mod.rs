@@ -1,5 +1,6 @@
 //! Test helpers shared by the integration-test modules.
 //!
+//! - [`cli`]: the built binary run from the repository root, and what it printed.
 //! - [`openai_server`]: a local OpenAI-compatible HTTP server with scripted replies, for the model client,
 //!   the planner and (through its CORS headers) browser tests.
 
@@ -8,5 +9,6 @@
 
 pub mod app;
 pub mod big_inputs;
+pub mod cli;
 pub mod images;
 pub mod openai_server;
