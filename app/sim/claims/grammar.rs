@@ -551,29 +551,21 @@ impl Parser<'_> {
                 return Err(());
             }
             p.i += 1;
-            for take_pp in [false, true] {
-                if let Ok(c) = p.attempt(|p| {
-                    let np = p.noun_phrase(take_pp)?;
-                    p.last = Some(np.clone());
-                    let c = p.verb_phrase(&np, copula)?;
-                    if p.at_clause_end() {
-                        Ok(c)
-                    } else {
-                        Err(())
-                    }
-                }) {
-                    return Ok(c);
-                }
-            }
-            Err(())
+            p.subject_and_verb(copula)
         }) {
             return Ok(c);
         }
+        self.subject_and_verb(false)
+    }
+
+    /// A noun phrase (first without, then with a trailing prepositional phrase) and the verb phrase that
+    /// ends the clause; `copula_before` when a fronted `is`/`are` already stood before the subject.
+    fn subject_and_verb(&mut self, copula_before: bool) -> R<Claim> {
         for take_pp in [false, true] {
             if let Ok(c) = self.attempt(|p| {
                 let np = p.noun_phrase(take_pp)?;
                 p.last = Some(np.clone());
-                let c = p.verb_phrase(&np, false)?;
+                let c = p.verb_phrase(&np, copula_before)?;
                 if p.at_clause_end() {
                     Ok(c)
                 } else {
