@@ -45,6 +45,8 @@ fn crash_child_edits_until_killed() {
     loop {
         let old = h.state().document().text.clone();
         let new = tree_with(i);
+        // Logged before the edit: an autosave may write it before the kill cuts the "edit" line.
+        writeln!(log, "begin {i}").unwrap();
         h.get_by_value(&old).focus();
         h.run_steps(1);
         h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::A);
@@ -63,7 +65,8 @@ fn crash_child_edits_until_killed() {
     }
 }
 
-/// Starts the child on `session`, lets it edit for `run` of wall time, kills it with SIGKILL.
+/// Starts the child on `session`, lets it edit for `run` of wall time after its first edit, kills it
+/// with SIGKILL.
 fn run_child_and_kill(session: &Path, log: &Path, run: Duration) {
     let exe = std::env::current_exe().unwrap();
     let mut child = Command::new(exe)
@@ -80,10 +83,24 @@ fn run_child_and_kill(session: &Path, log: &Path, run: Duration) {
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    let start = Instant::now();
-    while start.elapsed() < run {
+    // The run is timed from the child's first edit, so a slow start (a loaded CI machine) does not
+    // eat into it; the start itself gets a generous limit.
+    let started = Instant::now();
+    let mut start: Option<Instant> = None;
+    loop {
         if let Ok(Some(status)) = child.try_wait() {
             panic!("the child ended by itself: {status}");
+        }
+        match start {
+            None if std::fs::read_to_string(log).is_ok_and(|t| t.contains("\nedit ")) => {
+                start = Some(Instant::now());
+            }
+            None if started.elapsed() > Duration::from_secs(120) => {
+                let _ = child.kill();
+                panic!("the child made no edit within 120 s");
+            }
+            Some(s) if s.elapsed() >= run => break,
+            _ => {}
         }
         std::thread::sleep(Duration::from_millis(20));
     }
@@ -103,16 +120,18 @@ fn sessions_survive_sigkill_at_random_moments() {
     let mut last_saved: Option<u64> = None;
     for cycle in 0..4 {
         let log = dir.join(format!("log-{cycle}.txt"));
-        let run = Duration::from_millis(3_500 + (rng.next_f64() * 4_000.0) as u64);
+        let run = Duration::from_millis(2_500 + (rng.next_f64() * 4_000.0) as u64);
         run_child_and_kill(&session, &log, run);
         let text = std::fs::read_to_string(&log).unwrap();
         let mut restored = None;
         let mut edits: Vec<(u64, f64)> = Vec::new();
+        let mut begun = 0u64;
         let mut last_time = 0.0f64;
         for line in text.lines() {
             let w: Vec<&str> = line.split_whitespace().collect();
             match w.as_slice() {
                 ["restored", k] => restored = k.parse::<u64>().ok(),
+                ["begin", i] => begun = begun.max(i.parse().unwrap_or(0)),
                 ["edit", i, t] => {
                     let t: f64 = t.parse().unwrap();
                     edits.push((i.parse().unwrap(), t));
@@ -147,8 +166,8 @@ fn sessions_survive_sigkill_at_random_moments() {
             checked_edits += old_enough.len();
         }
         assert!(
-            k <= edits.last().map(|e| e.0).unwrap_or(0),
-            "the session holds no edit that was never made"
+            k <= begun.max(last_saved.unwrap_or(0)),
+            "cycle {cycle}: the session holds edit {k}, which was never begun (last begun: {begun})"
         );
         last_saved = Some(k);
     }
