@@ -6,6 +6,7 @@
 //! [`verify`] checks a tree against both before anything runs.
 
 pub mod actions;
+pub mod appcore;
 pub mod eval;
 pub mod exec;
 pub mod format;

@@ -609,7 +609,7 @@ fn the_app_opens_the_folder_and_writes_the_derived_world_out() {
     assert!(
         h.state().run_state().is_some(),
         "the derived world was built: {}",
-        h.state().status()
+        h.state().core().status()
     );
     h.get_by_label("Scene").click();
     h.run_steps(2);

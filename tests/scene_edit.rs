@@ -58,7 +58,8 @@ fn fixture() -> Environment {
 }
 
 fn cafe() -> Environment {
-    Environment::from_json_str(bt_builder::ui::demo::ENVIRONMENT).expect("cafe parses")
+    Environment::from_json_str(bt_builder::scene::builtin::BUILTIN_SCENES[0].environment)
+        .expect("cafe parses")
 }
 
 fn value(env: &Environment) -> Value {

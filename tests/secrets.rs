@@ -135,8 +135,12 @@ fn the_cli_never_writes_or_prints_the_key() {
 fn secrets_child_app() {
     let url = std::env::var("BT_SECRETS_SERVER").expect("started by the parent test");
     let mut h = app_on_server(StartOptions::default(), &url);
-    h.state_mut().chat_mut().api_key = TYPED_MARKER.into();
-    h.state_mut().chat_mut().set_recording(true);
+    h.state_mut()
+        .send(bt_builder::appcore::Command::SetApiKey(TYPED_MARKER.into()))
+        .unwrap();
+    h.state_mut()
+        .send(bt_builder::appcore::Command::SetRecording(true))
+        .unwrap();
     send_chat(&mut h, "throw away the cup");
     let wait = |h: &mut Harness<'static, BtApp>, what: &dyn Fn(&[ChatEntry]) -> bool| {
         for _ in 0..1000 {
@@ -166,7 +170,7 @@ fn secrets_child_app() {
         text.contains("throw away the cup"),
         "the chat is in the session"
     );
-    let rec = h.state_mut().chat_mut().recording().unwrap();
+    let rec = h.state().core().chat().recording().unwrap();
     rec.save(Path::new(&session).with_file_name("app-recording.json"))
         .unwrap();
 }

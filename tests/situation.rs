@@ -506,7 +506,7 @@ fn an_edit_applied_in_the_app_changes_the_motion_the_viewport_run_makes() {
     h.run_steps(1);
     h.get_by_label("Apply").click();
     h.run_steps(2);
-    assert_eq!(h.state().scene_error(), None);
+    assert_eq!(h.state().core().scene_error(), None);
     let (arm2, base2, approach2) = facts(h.state().run_state().unwrap().run.setup());
     assert_eq!(arm2, "left");
     assert!(

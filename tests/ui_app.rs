@@ -123,10 +123,11 @@ fn the_scene_editor_rejects_an_invalid_edit_and_keeps_the_old_value() {
     );
     assert!(
         h.state()
+            .core()
             .scene_error()
             .is_some_and(|e| e.contains("dumpster")),
         "{:?}",
-        h.state().scene_error()
+        h.state().core().scene_error()
     );
     h.get_by_label_contains("Not applied");
     // Malformed JSON is refused with its line and column.

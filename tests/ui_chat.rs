@@ -1,8 +1,9 @@
 //! The app's chat against a local OpenAI-compatible server: a reply becomes a verified tree version, a
 //! broken reply is shown with its reason and the tree stays, earlier versions can be restored.
 
-use super::support::app::{app_on_server, choose_vlm_perception, no_session, send_chat};
+use super::support::app::{app_on_server, choose_vlm_perception, no_session, send_chat, settings};
 use super::support::openai_server::{Reply, TestServer};
+use bt_builder::appcore::Command;
 use bt_builder::ui::{BtApp, ChatEntry, StartOptions};
 use egui_kittest::kittest::Queryable;
 use egui_kittest::Harness;
@@ -45,13 +46,15 @@ fn a_reply_becomes_a_tree_version_and_a_broken_one_leaves_the_tree() {
     });
     let mut h = app(&server);
     let before = h.state().document().text.clone();
-    h.state_mut().chat_mut().api_key = "sk-MARKER-ui-chat-1234".into();
-    h.state_mut().chat_mut().set_recording(true);
+    h.state_mut()
+        .send(Command::SetApiKey("sk-MARKER-ui-chat-1234".into()))
+        .unwrap();
+    h.state_mut().send(Command::SetRecording(true)).unwrap();
     send_chat(&mut h, "throw away the cup");
     until(&mut h, |e| {
         e.iter().any(|x| matches!(x, ChatEntry::Accepted { .. }))
     });
-    let rec = h.state_mut().chat_mut().recording().unwrap();
+    let rec = h.state().core().chat().recording().unwrap();
     assert_eq!(rec.exchanges.len(), 1, "the exchange is recorded");
     assert!(
         !rec.to_json_string().contains("MARKER"),
@@ -92,7 +95,7 @@ fn a_reply_becomes_a_tree_version_and_a_broken_one_leaves_the_tree() {
         .body_text()
         .contains("also wipe the table afterwards"));
     // Restoring a version after editing the tree by hand.
-    h.state_mut().restore_version(0);
+    h.state_mut().send(Command::RestoreVersion(0)).unwrap();
     h.run_steps(1);
     assert_eq!(h.state().document().text, text);
 }
@@ -101,7 +104,7 @@ fn a_reply_becomes_a_tree_version_and_a_broken_one_leaves_the_tree() {
 fn an_unreachable_server_is_reported_in_the_chat() {
     let server = TestServer::start(|_, _| Reply::completion("unused"));
     let mut h = app(&server);
-    h.state_mut().model_settings_mut().base_url = TestServer::closed_url();
+    settings(&mut h, |s| s.base_url = TestServer::closed_url());
     let before = h.state().document().text.clone();
     send_chat(&mut h, "throw away the cup");
     until(&mut h, |e| {
@@ -198,7 +201,7 @@ fn a_model_that_never_says_yes_is_stopped_by_the_model_call_limit() {
         ..no_session()
     };
     let mut h = app_on_server(start, &server.url());
-    h.state_mut().model_settings_mut().max_model_calls = 2;
+    settings(&mut h, |s| s.max_model_calls = 2);
     choose_vlm_perception(&mut h);
     h.get_by_label("▶ Play").click();
     let mut why = None;
@@ -252,7 +255,7 @@ fn a_tree_with_verifier_errors_is_shown_and_can_be_loaded_anyway_as_unverified()
         "{findings}"
     );
     assert_eq!(h.state().document().text, before);
-    assert!(h.state().chat_versions_unverified().is_empty());
+    assert!(h.state().core().versions_unverified().is_empty());
     h.run_steps(2);
     h.get_by_label("Load anyway").click();
     h.run_steps(2);
@@ -262,7 +265,7 @@ fn a_tree_with_verifier_errors_is_shown_and_can_be_loaded_anyway_as_unverified()
             && text.contains("retry [10]"),
         "{text}"
     );
-    assert_eq!(h.state().chat_versions_unverified(), vec![true]);
+    assert_eq!(h.state().core().versions_unverified(), vec![true]);
     assert!(h.state().chat_entries().iter().any(|x| matches!(
         x,
         ChatEntry::Unverified {
@@ -294,12 +297,14 @@ fn the_chat_settings_hold_temperature_and_top_p() {
     h.run_steps(2);
     h.get_by_label("Temperature");
     h.get_by_label("top_p");
-    let s = h.state_mut().model_settings_mut();
+    let s = &h.state().core().chat().settings;
     assert_eq!(s.planner.temperature, 0.2);
     assert_eq!(s.planner.top_p, 0.5);
-    s.planner.temperature = 0.6;
-    s.planner.top_p = 0.8;
-    h.state_mut().chat_mut().show_settings = false;
+    settings(&mut h, |s| {
+        s.planner.temperature = 0.6;
+        s.planner.top_p = 0.8;
+    });
+    h.state_mut().set_settings_open(false);
     h.run_steps(2);
     send_chat(&mut h, "throw away the cup");
     until(&mut h, |e| {
@@ -309,7 +314,7 @@ fn the_chat_settings_hold_temperature_and_top_p() {
     assert_eq!(body["temperature"], serde_json::json!(0.6));
     assert_eq!(body["top_p"], serde_json::json!(0.8));
     // Kept in the session.
-    let json = serde_json::to_string(&h.state_mut().chat_mut().session()).unwrap();
+    let json = serde_json::to_string(&h.state().core().chat().session()).unwrap();
     assert!(json.contains("\"top_p\":0.8"), "{json}");
 }
 
@@ -349,8 +354,9 @@ fn the_chat_settings_take_a_prompt_folder_in_the_papers_layout() {
     }
     let server = TestServer::start(|_, _| Reply::completion(GOOD));
     let mut h = app(&server);
-    h.state_mut().model_settings_mut().prompts_dir = dir.display().to_string();
-    h.state_mut().prompts_changed();
+    h.state_mut()
+        .send(Command::SetPromptsDir(dir.display().to_string()))
+        .unwrap();
     let info = h
         .state()
         .chat_entries()
@@ -385,8 +391,11 @@ fn the_chat_settings_take_a_prompt_folder_in_the_papers_layout() {
     );
     assert!(query.contains("\"semantic_map_locations\": {"), "{query}");
     // A folder that cannot be read says so in the chat.
-    h.state_mut().model_settings_mut().prompts_dir = dir.join("missing").display().to_string();
-    h.state_mut().prompts_changed();
+    h.state_mut()
+        .send(Command::SetPromptsDir(
+            dir.join("missing").display().to_string(),
+        ))
+        .unwrap();
     assert!(h
         .state()
         .chat_entries()
@@ -469,7 +478,7 @@ fn a_first_launch_replays_the_shipped_demo_conversation_as_version_1() {
         "{entries:?}"
     );
     // Version 1 is the shipped tree, loaded, with its changes marked, ready to play.
-    let data = h.state_mut().chat_mut().session().conversation.unwrap();
+    let data = h.state().core().chat().session().conversation.unwrap();
     assert_eq!(data.versions.len(), 1);
     let shipped =
         bt_builder::format::mdsl::parse(include_str!("../scenes/cafe/trees/clear_cups.mdsl"))
@@ -485,7 +494,7 @@ fn a_first_launch_replays_the_shipped_demo_conversation_as_version_1() {
     // Nothing went over the network; the settings are the user's, so the next message goes to their model.
     assert!(server.requests().is_empty());
     assert_eq!(
-        h.state_mut().model_settings_mut().provider,
+        h.state().core().chat().settings.provider,
         bt_builder::ui::ProviderKind::OpenAi
     );
     send_chat(&mut h, "also wipe the table afterwards");
@@ -515,8 +524,9 @@ fn without_the_first_launch_demo_the_chat_starts_empty() {
 fn compare_with_a_version_marks_only_what_changed_since_it() {
     let (_server, mut h) = first_launch();
     let v1 = h
-        .state_mut()
-        .chat_mut()
+        .state()
+        .core()
+        .chat()
         .session()
         .conversation
         .unwrap()
@@ -535,9 +545,12 @@ fn compare_with_a_version_marks_only_what_changed_since_it() {
     }
     assert_ne!(edited, v1);
     h.state_mut()
-        .open_tree_text("edited.mdsl", &edited)
+        .send(Command::OpenTreeText {
+            name: "edited.mdsl".into(),
+            text: edited.clone(),
+        })
         .expect("the edited tree opens");
-    h.state_mut().compare_with_version(0);
+    h.state_mut().send(Command::CompareWithVersion(0)).unwrap();
     h.run_steps(2);
     let doc = h.state().document();
     let marks = doc.changed_nodes();

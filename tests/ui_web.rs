@@ -1,6 +1,7 @@
 //! The app's side of the browser build, driven natively: built-in scenes by name, demo links, and the
 //! handle API the web entry's JavaScript handle calls (load a scene or tree, step, play, read the state).
 
+use bt_builder::appcore::{AppCore, Command};
 use bt_builder::ui::{BtApp, ProviderKind, StartOptions};
 
 fn app() -> BtApp {
@@ -16,12 +17,12 @@ fn app() -> BtApp {
 #[test]
 fn ui_web_every_builtin_scene_opens_by_name_with_its_tree() {
     let mut a = app();
-    let names = BtApp::builtin_scene_names();
+    let names = AppCore::builtin_scene_names();
     assert_eq!(names, vec!["cafe", "coffee", "wipe", "cookies"]);
     let trees: serde_json::Value =
-        serde_json::from_str(&BtApp::builtin_scene_trees_json()).unwrap();
+        serde_json::from_str(&AppCore::builtin_scene_trees_json()).unwrap();
     for name in names {
-        a.open_builtin_scene(name).unwrap();
+        a.send(Command::OpenBuiltinScene(name.into())).unwrap();
         let s = a.run_summary();
         assert_eq!(s.scene, name);
         assert_eq!(s.root, "ready", "{name}: a fresh run");
@@ -38,22 +39,24 @@ fn ui_web_every_builtin_scene_opens_by_name_with_its_tree() {
         );
         let tree = trees[name][0].as_str().unwrap();
         assert_eq!(s.tree.as_deref(), Some(format!("{tree}.mdsl").as_str()));
-        a.open_scene_tree(tree).unwrap();
+        a.send(Command::OpenSceneTree(tree.into())).unwrap();
         assert!(
             !a.document().is_dirty(),
             "a built-in tree is not an unsaved change"
         );
     }
-    let e = a.open_builtin_scene("moon").unwrap_err();
+    let e = a
+        .send(Command::OpenBuiltinScene("moon".into()))
+        .unwrap_err();
     assert!(e.contains("cafe, coffee, wipe, cookies"), "{e}");
-    let e = a.open_scene_tree("nope").unwrap_err();
+    let e = a.send(Command::OpenSceneTree("nope".into())).unwrap_err();
     assert!(e.contains("take_out_cookies"), "{e}");
 }
 
 #[test]
 fn ui_web_stepping_through_the_handle_reaches_success() {
     let mut a = app();
-    a.open_builtin_scene("wipe").unwrap();
+    a.send(Command::OpenBuiltinScene("wipe".into())).unwrap();
     assert_eq!(a.step_ticks(5), 5);
     let s = a.run_summary();
     assert_eq!(s.root, "running");
@@ -70,10 +73,10 @@ fn ui_web_stepping_through_the_handle_reaches_success() {
     assert_eq!(s.root, "succeeded", "{:?}", s.errors);
     assert_eq!(s.nodes[0].state, "succeeded");
     // Play starts a finished run over.
-    a.set_playing(true);
+    a.send(Command::SetPlaying(true)).unwrap();
     let s = a.run_summary();
     assert!(s.playing && s.tick == 0 && s.root == "ready");
-    a.set_playing(false);
+    a.send(Command::SetPlaying(false)).unwrap();
     assert!(!a.run_summary().playing);
 }
 
@@ -91,20 +94,20 @@ fn ui_web_a_demo_link_picks_scene_tree_speed_and_starts_playback() {
 
     let problems = a.apply_query("scene=moon&bogus=1");
     assert_eq!(problems.len(), 2, "{problems:?}");
-    assert!(a.status().contains("moon"), "{}", a.status());
+    assert!(a.core().status().contains("moon"), "{}", a.core().status());
     assert_eq!(
         a.run_summary().scene,
         "coffee",
         "a bad link leaves the scene"
     );
 
-    let o = BtApp::start_options_for_query("?scene=cookies&session=0");
+    let o = AppCore::start_options_for_query("?scene=cookies&session=0");
     assert_eq!(
         o.scene.as_deref(),
         Some(std::path::Path::new("scenes/cookies"))
     );
     assert!(o.no_session);
-    let o = BtApp::start_options_for_query("?scene=moon");
+    let o = AppCore::start_options_for_query("?scene=moon");
     assert!(o.scene.is_none() && !o.no_session);
 }
 
@@ -112,10 +115,19 @@ fn ui_web_a_demo_link_picks_scene_tree_speed_and_starts_playback() {
 fn ui_web_a_tree_text_that_does_not_parse_is_refused_and_the_tree_stays() {
     let mut a = app();
     let before = a.document().text.clone();
-    let e = a.open_tree_text("", "root { sequence {").unwrap_err();
+    let e = a
+        .send(Command::OpenTreeText {
+            name: String::new(),
+            text: "root { sequence {".into(),
+        })
+        .unwrap_err();
     assert!(e.contains("unchanged"), "{e}");
     assert_eq!(a.document().text, before);
-    a.open_tree_text("", "root {\n    wait [100]\n}\n").unwrap();
+    a.send(Command::OpenTreeText {
+        name: String::new(),
+        text: "root {\n    wait [100]\n}\n".into(),
+    })
+    .unwrap();
     assert_eq!(a.run_summary().nodes.len(), 2);
     assert!(a.document().editor.can_undo(), "loading a text is undoable");
 }
@@ -123,8 +135,8 @@ fn ui_web_a_tree_text_that_does_not_parse_is_refused_and_the_tree_stays() {
 #[test]
 fn ui_web_the_offline_demo_replays_the_builtin_recording() {
     let mut a = app();
-    a.use_builtin_replay().unwrap();
-    match &a.model_settings_mut().provider {
+    a.send(Command::UseBuiltinReplay).unwrap();
+    match &a.core().chat().settings.provider {
         ProviderKind::Replay(p) => assert_eq!(p, "scenes/cafe/replays/clear_cups.json"),
         other => panic!("replay provider expected, got {other:?}"),
     }

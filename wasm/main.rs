@@ -21,6 +21,7 @@ pub use web::WebHandle;
 
 #[cfg(target_arch = "wasm32")]
 mod web {
+    use bt_builder::appcore::{AppCore, Command};
     use bt_builder::ui::BtApp;
     use std::cell::{Cell, RefCell};
     use std::rc::Rc;
@@ -119,7 +120,7 @@ mod web {
             let facts = self.facts.clone();
             let mut options = eframe::WebOptions::default();
             // `gpu=webgl` / `gpu=webgpu` in the link narrow the choice (eframe tries WebGPU, then WebGL2).
-            if let Some(gpu) = BtApp::gpu_for_query(&query) {
+            if let Some(gpu) = AppCore::gpu_for_query(&query) {
                 if let egui_wgpu::WgpuSetup::CreateNew(c) = &mut options.wgpu_options.wgpu_setup {
                     c.instance_descriptor.backends = if gpu == "webgpu" {
                         wgpu::Backends::BROWSER_WEBGPU
@@ -147,7 +148,7 @@ mod web {
                         if let Some(rs) = cc.wgpu_render_state.as_ref() {
                             BtApp::use_web_gpu(rs.device.clone(), rs.queue.clone());
                         }
-                        let mut app = BtApp::new(cc, BtApp::start_options_for_query(&query));
+                        let mut app = BtApp::new(cc, AppCore::start_options_for_query(&query));
                         *facts.link_problems.borrow_mut() = app.apply_query(&query);
                         facts.app_ready_ms.set(Some(now_ms()));
                         Ok(Box::new(WebApp {
@@ -175,20 +176,28 @@ mod web {
         /// Opens a built-in scene (`cafe`, `coffee`, `wipe`, `cookies`) with its first tree.
         #[wasm_bindgen(js_name = loadScene)]
         pub fn load_scene(&self, name: &str) -> Result<(), JsValue> {
-            self.with_app(|a| a.open_builtin_scene(name))?.map_err(err)
+            self.with_app(|a| a.send(Command::OpenBuiltinScene(name.into())))?
+                .map_err(err)
         }
 
         /// Loads one of the scene's trees by name (e.g. `clear_cups`).
         #[wasm_bindgen(js_name = loadTree)]
         pub fn load_tree(&self, name: &str) -> Result<(), JsValue> {
-            self.with_app(|a| a.open_scene_tree(name))?.map_err(err)
+            self.with_app(|a| a.send(Command::OpenSceneTree(name.into())))?
+                .map_err(err)
         }
 
         /// Replaces the tree by a text (MDSL, Mistreevous JSON or BehaviorTree.CPP XML); throws with the
         /// parse error when it does not parse (the tree stays).
         #[wasm_bindgen(js_name = setTreeText)]
         pub fn set_tree_text(&self, text: &str) -> Result<(), JsValue> {
-            self.with_app(|a| a.open_tree_text("", text))?.map_err(err)
+            self.with_app(|a| {
+                a.send(Command::OpenTreeText {
+                    name: String::new(),
+                    text: text.into(),
+                })
+            })?
+            .map_err(err)
         }
 
         /// Opens files as File → Open files… and dropped files do (the same code): `names[i]` with
@@ -226,7 +235,11 @@ mod web {
                 };
                 files.push((name, bytes));
             }
-            self.with_app(|a| a.open_web_files(files))?.map_err(err)
+            self.with_app(|a| {
+                a.send(Command::OpenFiles(files))
+                    .map(|()| a.core().status().to_string())
+            })?
+            .map_err(err)
         }
 
         /// Applies a demo link's query string (`scene=…&tree=…&autoplay=1`); returns what it could not do.
@@ -242,30 +255,35 @@ mod web {
 
         /// Starts playback (over again when the run has ended).
         pub fn play(&self) -> Result<(), JsValue> {
-            self.with_app(|a| a.set_playing(true))
+            self.with_app(|a| a.send(Command::SetPlaying(true)))?
+                .map_err(err)
         }
 
         /// Pauses playback.
         pub fn pause(&self) -> Result<(), JsValue> {
-            self.with_app(|a| a.set_playing(false))
+            self.with_app(|a| a.send(Command::SetPlaying(false)))?
+                .map_err(err)
         }
 
         /// Starts the run over.
         pub fn reset(&self) -> Result<(), JsValue> {
-            self.with_app(|a| a.reset())
+            self.with_app(|a| a.send(Command::ResetRun))?.map_err(err)
         }
 
         /// Sets the playback speed, simulated seconds per second (0.25 to 64).
         #[wasm_bindgen(js_name = setSpeed)]
         pub fn set_speed(&self, speed: f32) -> Result<(), JsValue> {
-            self.with_app(|a| a.set_speed(speed))
+            self.with_app(|a| a.send(Command::SetSpeed(speed)))?
+                .map_err(err)
         }
 
         /// Who answers visual checks: `truth`, `vlm` (the model set with `setModel`) or
         /// `misjudge:<0..1>`; the run starts over.
         #[wasm_bindgen(js_name = setPerception)]
         pub fn set_perception(&self, kind: &str) -> Result<(), JsValue> {
-            self.with_app(|a| a.set_perception(kind))?.map_err(err)
+            let p = AppCore::perception_named(kind).map_err(err)?;
+            self.with_app(|a| a.send(Command::SetPerception(p)))?
+                .map_err(err)
         }
 
         /// Answers the visual check a person is being asked (`setPerception("ask")`) as the window's
@@ -273,7 +291,8 @@ mod web {
         /// when no question waits for a person.
         #[wasm_bindgen(js_name = answerCheck)]
         pub fn answer_check(&self, yes: bool) -> Result<(), JsValue> {
-            self.with_app(|a| a.answer_person(yes))?.map_err(err)
+            self.with_app(|a| a.send(Command::AnswerPerson(yes)))?
+                .map_err(err)
         }
 
         /// Points the chat and VLM visual checks at an OpenAI-compatible server (`…/v1`). The key, when
@@ -285,31 +304,36 @@ mod web {
             model: &str,
             api_key: Option<String>,
         ) -> Result<(), JsValue> {
-            self.with_app(|a| a.set_model(base_url, model, api_key.as_deref().unwrap_or("")))
+            self.with_app(|a| {
+                a.send(Command::SetModel {
+                    base_url: base_url.into(),
+                    model: model.into(),
+                    api_key: api_key.unwrap_or_default(),
+                })
+            })?
+            .map_err(err)
         }
 
         /// Types `text` into the chat (an empty `text` keeps what is typed) and sends it, to the model set
         /// or to the replay of the offline demo.
         #[wasm_bindgen(js_name = sendChat)]
         pub fn send_chat(&self, text: &str) -> Result<(), JsValue> {
-            let ctx = self
-                .facts
-                .ctx
-                .borrow()
-                .clone()
-                .ok_or_else(|| err("the app is not running"))?;
             self.with_app(|a| {
-                if !text.is_empty() {
-                    *a.chat_input_mut() = text.to_string();
-                }
-                a.send_chat(&ctx);
-            })
+                let text = if text.is_empty() {
+                    std::mem::take(a.chat_input_mut())
+                } else {
+                    text.to_string()
+                };
+                a.send(Command::SendChat(text))
+            })?
+            .map_err(err)
         }
 
         /// Switches the chat to the built-in recording and types its instruction in (the offline demo).
         #[wasm_bindgen(js_name = useReplay)]
         pub fn use_replay(&self) -> Result<(), JsValue> {
-            self.with_app(|a| a.use_builtin_replay())?.map_err(err)
+            self.with_app(|a| a.send(Command::UseBuiltinReplay))?
+                .map_err(err)
         }
 
         /// The run's state: `{scene, tree, root, tick, last_tick, sim_time, playing, finished, waiting,
@@ -343,7 +367,7 @@ mod web {
 
         /// The built-in scenes and their trees: `{cafe: ["clear_cups"], ...}`.
         pub fn scenes() -> Result<JsValue, JsValue> {
-            js_sys::JSON::parse(&BtApp::builtin_scene_trees_json())
+            js_sys::JSON::parse(&AppCore::builtin_scene_trees_json())
         }
 
         /// Milliseconds from the start of page load to the first painted frame (`null` before it).

@@ -1,7 +1,7 @@
 //! Choosing the model provider on the command line: `openai` (the environment's endpoint), or
 //! `replay:FILE` (a recording, no network), optionally recorded to a file.
 
-use crate::model::{Endpoint, Provider, Recording};
+use crate::model::{Provider, ProviderSpec, Recording};
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
@@ -28,18 +28,9 @@ pub fn choose(spec: Option<&str>, record: Option<&Path>) -> Result<Chosen, Strin
                 .into())
         }
     };
-    let (inner, model) = if spec == "openai" {
-        let e = Endpoint::from_env();
-        let model = e.model.clone();
-        (Provider::openai(e), model)
-    } else if let Some(file) = spec.strip_prefix("replay:") {
-        let rec = Recording::load(file).map_err(|e| format!("{file}: {e}"))?;
-        (Provider::replay(rec), "replay".to_string())
-    } else {
-        return Err(format!(
-            "unknown provider '{spec}': use openai or replay:FILE"
-        ));
-    };
+    let spec = ProviderSpec::parse(&spec)?;
+    let model = spec.model_name();
+    let inner = spec.build("")?;
     let inner = Arc::new(inner);
     Ok(match record {
         Some(path) => {

@@ -213,6 +213,15 @@ impl Format {
         }
     }
 
+    /// Parses `text` as this format.
+    pub fn parse(self, text: &str) -> Result<crate::tree::Tree, ParseError> {
+        match self {
+            Format::Mdsl => mdsl::parse(text),
+            Format::Json => json::import(text),
+            Format::BtCpp => btcpp::import(text),
+        }
+    }
+
     /// The usual file extension, without the dot.
     pub fn extension(self) -> &'static str {
         match self {
@@ -251,4 +260,41 @@ fn strip_leading_comments(text: &str) -> &str {
         };
     }
     t
+}
+
+/// A tree read from a file: its text (line ends made `\n`), the tree, and the format it was read as.
+pub struct TreeFile {
+    /// The file's text with `\n` line ends.
+    pub text: String,
+    /// The parsed tree.
+    pub tree: crate::tree::Tree,
+    /// The format it was read as.
+    pub format: Format,
+}
+
+/// The one way trees are read (the CLI, the app, the browser): the format from the file name's
+/// extension, else from the content, then that format's parser.
+pub fn read_tree(
+    file_name: Option<&str>,
+    text: &str,
+) -> Result<(crate::tree::Tree, Format), ParseError> {
+    let format = Format::detect(file_name.filter(|n| !n.is_empty()), text);
+    Ok((format.parse(text)?, format))
+}
+
+/// Reads and parses a tree file; the error is a printable `file:line:col: message`. Windows line ends
+/// are read as `\n` (Mistreevous would not strip a comment that spans "\r\n"; line and column numbers are
+/// unchanged).
+#[cfg(not(target_arch = "wasm32"))]
+pub fn read_tree_file(path: &std::path::Path) -> Result<TreeFile, String> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+    let text = if text.contains("\r\n") {
+        text.replace("\r\n", "\n")
+    } else {
+        text
+    };
+    let name = path.file_name().and_then(|n| n.to_str());
+    let (tree, format) = read_tree(name, &text).map_err(|e| format!("{}:{e}", path.display()))?;
+    Ok(TreeFile { text, tree, format })
 }

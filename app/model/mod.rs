@@ -16,6 +16,7 @@ mod call;
 mod client;
 mod replay;
 mod rt;
+mod settings;
 mod sse;
 mod types;
 mod wire;
@@ -25,6 +26,9 @@ pub use call::{
 };
 pub use client::{ClientOptions, OpenAiClient};
 pub use replay::{replay_key, Exchange, Recording, RecordingProvider, ReplayProvider};
+pub use settings::{read_recording, ProviderKind, ProviderSpec};
+#[cfg(target_arch = "wasm32")]
+pub use settings::{recording_text, remember_opened_recording};
 pub use types::{
     base64_decode, base64_encode, ApiKey, ApiKind, ChatReply, ChatRequest, Endpoint, Message,
     ModelError, Part, Role, Usage, DEFAULT_AZURE_API_VERSION, DEFAULT_BASE_URL, DEFAULT_MODEL,

@@ -17,6 +17,7 @@
 //! Parsing works from `&str` everywhere (so the core builds for `wasm32-unknown-unknown`); only
 //! [`Scene::load_dir`], [`Environment::load`] and [`Environment::save`] touch the filesystem, natively.
 
+pub mod builtin;
 mod derive;
 mod edit;
 mod environment;

@@ -1,25 +1,27 @@
 //! The egui app: chat, graph editor, MDSL text editor, scene editor, 3D viewport and run timeline in one
-//! eframe window. A layer on top of the core modules; nothing below it knows of egui.
+//! eframe window. A layer on top of the core modules and the egui-free app core ([`crate::appcore`]):
+//! panels read the core and send its commands; nothing below this module knows of egui.
 
 mod app;
 mod ask;
-mod document;
+mod chat;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod eval_panel;
 pub mod graph;
 mod highlight;
 mod inspector;
-mod run_state;
+mod panels;
 pub mod scene_editor;
-mod session;
 mod viewport;
+#[cfg(target_arch = "wasm32")]
+pub(crate) mod web_browser;
 
-pub use app::{
-    demo, BtApp, ChatEntry, ChatSession, ChatState, ModelSettings, ProviderKind, StartOptions,
+pub use crate::appcore::{
+    changed_between, ChatEntry, ChatSession, ChatState, Document, Frame, ModelSettings,
+    PerceptionKind, ProviderKind, RunState, Session, StartOptions,
 };
-pub use document::{changed_between, Document};
-pub use run_state::{Frame, PerceptionKind, RunState};
-pub use session::Session;
+pub use app::BtApp;
+pub use chat::decode_png;
 pub use viewport::Orbit;
 
 /// Opens the app in a native window (blocks until it is closed).

@@ -1,6 +1,7 @@
 //! The real app in an egui_kittest harness, set up and driven the way the UI tests need it.
 
-use bt_builder::ui::{BtApp, ProviderKind, StartOptions};
+use bt_builder::appcore::Command;
+use bt_builder::ui::{BtApp, ModelSettings, ProviderKind, StartOptions};
 use egui_kittest::kittest::Queryable;
 use egui_kittest::Harness;
 
@@ -15,12 +16,22 @@ pub fn app_with(start: StartOptions) -> Harness<'static, BtApp> {
 /// `base_url` (model `test-model`).
 pub fn app_on_server(start: StartOptions, base_url: &str) -> Harness<'static, BtApp> {
     let mut h = app_with(start);
-    let s = h.state_mut().model_settings_mut();
-    s.provider = ProviderKind::OpenAi;
-    s.base_url = base_url.to_string();
-    s.model = "test-model".into();
+    settings(&mut h, |s| {
+        s.provider = ProviderKind::OpenAi;
+        s.base_url = base_url.to_string();
+        s.model = "test-model".into();
+    });
     h.run_steps(2);
     h
+}
+
+/// Changes the model settings as the settings window does: one [`Command::SetModelSettings`].
+pub fn settings(h: &mut Harness<'static, BtApp>, f: impl FnOnce(&mut ModelSettings)) {
+    let mut s = h.state().core().chat().settings.clone();
+    f(&mut s);
+    h.state_mut()
+        .send(Command::SetModelSettings(Box::new(s)))
+        .expect("settings apply");
 }
 
 /// Options without a session file (what most tests want).

@@ -29,7 +29,7 @@ pub struct Session {
     pub misjudge: f64,
     /// The chat: model settings (never the key), the lines shown, the conversation and its versions.
     #[serde(default)]
-    pub chat: Option<super::app::ChatSession>,
+    pub chat: Option<super::ChatSession>,
     /// Visual checks are answered by the VLM.
     #[serde(default)]
     pub use_vlm: bool,

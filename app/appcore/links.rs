@@ -1,134 +1,15 @@
-//! The browser build's side of the app that works on every target: the scenes built into the app and
-//! chosen by name, demo links (`?scene=cafe&tree=clear_cups&autoplay=1`), and the handle API the web
-//! entry's JavaScript handle drives (load a scene or a tree, step, play, read the run's state). Native
-//! tests drive the same methods.
+//! Demo links (`?scene=cafe&tree=clear_cups&autoplay=1`) and what the browser's JavaScript handle reads
+//! and asks for (open a built-in scene or one of its trees, step, play, the run's state), on every target:
+//! native tests drive the same commands.
 
-use super::{demo, BtApp, Document, ProviderKind, StartOptions};
+use super::{AppCore, Command, Document, PerceptionKind, ProviderKind, StartOptions};
 use crate::exec::State;
+use crate::scene::builtin::{
+    builtin_dir, builtin_recording, builtin_scene, recorded_instruction, BUILTIN_RECORDINGS,
+    BUILTIN_SCENES,
+};
 use serde::Serialize;
 use std::path::PathBuf;
-
-/// A scene shipped inside the app (the files of `scenes/<name>`, embedded at build time).
-#[derive(Debug, Clone, Copy)]
-pub struct BuiltinScene {
-    /// The scene's folder name, e.g. `coffee`.
-    pub name: &'static str,
-    /// `environment.json`.
-    pub environment: &'static str,
-    /// `actions.json5`.
-    pub actions: &'static str,
-    /// The trees in `trees/`: file name without `.mdsl`, and text.
-    pub trees: &'static [(&'static str, &'static str)],
-}
-
-/// The four scenes of `scenes/`, the cafe demo first.
-pub const BUILTIN_SCENES: &[BuiltinScene] = &[
-    BuiltinScene {
-        name: "cafe",
-        environment: demo::ENVIRONMENT,
-        actions: demo::ACTIONS,
-        trees: &[("clear_cups", demo::TREE)],
-    },
-    BuiltinScene {
-        name: "coffee",
-        environment: include_str!("../../scenes/coffee/environment.json"),
-        actions: include_str!("../../scenes/coffee/actions.json5"),
-        trees: &[(
-            "make_coffee",
-            include_str!("../../scenes/coffee/trees/make_coffee.mdsl"),
-        )],
-    },
-    BuiltinScene {
-        name: "wipe",
-        environment: include_str!("../../scenes/wipe/environment.json"),
-        actions: include_str!("../../scenes/wipe/actions.json5"),
-        trees: &[(
-            "wipe_table",
-            include_str!("../../scenes/wipe/trees/wipe_table.mdsl"),
-        )],
-    },
-    BuiltinScene {
-        name: "cookies",
-        environment: include_str!("../../scenes/cookies/environment.json"),
-        actions: include_str!("../../scenes/cookies/actions.json5"),
-        trees: &[(
-            "take_out_cookies",
-            include_str!("../../scenes/cookies/trees/take_out_cookies.mdsl"),
-        )],
-    },
-];
-
-/// Model recordings shipped inside the app, by their path in the repository: the replay provider of the
-/// offline demo.
-pub const BUILTIN_RECORDINGS: &[(&str, &str)] = &[(
-    "scenes/cafe/replays/clear_cups.json",
-    include_str!("../../scenes/cafe/replays/clear_cups.json"),
-)];
-
-/// The built-in scene called `name`.
-pub fn builtin_scene(name: &str) -> Option<&'static BuiltinScene> {
-    BUILTIN_SCENES.iter().find(|s| s.name == name)
-}
-
-/// The folder a built-in scene stands for (`scenes/<name>`), kept as the document's scene folder so that
-/// the session remembers which scene was open.
-pub fn builtin_dir(name: &str) -> PathBuf {
-    PathBuf::from("scenes").join(name)
-}
-
-/// The built-in scene a folder stands for: its last path component names it (`scenes/coffee` or
-/// `coffee`). Used where folders stand for built-in scenes: in the browser.
-#[cfg_attr(not(target_arch = "wasm32"), allow(dead_code))]
-pub fn builtin_scene_at(dir: &std::path::Path) -> Option<&'static BuiltinScene> {
-    builtin_scene(dir.file_name()?.to_str()?)
-}
-
-impl BuiltinScene {
-    /// The scene with its trees.
-    pub fn scene(&self) -> Result<crate::scene::Scene, String> {
-        let mut s = crate::scene::Scene::from_strs(self.name, self.environment, self.actions)
-            .map_err(|e| format!("built-in scene {}: {e}", self.name))?;
-        s.trees = self
-            .trees
-            .iter()
-            .map(|(name, text)| crate::scene::TreeFile {
-                name: (*name).into(),
-                text: (*text).into(),
-            })
-            .collect();
-        Ok(s)
-    }
-
-    /// The built-in recording made on this scene, if there is one.
-    pub fn recording(&self) -> Option<&'static str> {
-        let prefix = format!("scenes/{}/", self.name);
-        BUILTIN_RECORDINGS
-            .iter()
-            .find(|(p, _)| p.starts_with(&prefix))
-            .map(|(p, _)| *p)
-    }
-}
-
-/// The text of a built-in recording, by its path (or any path ending in it, or its file name).
-pub fn builtin_recording(file: &str) -> Option<&'static str> {
-    let file = file.trim().trim_start_matches("./");
-    BUILTIN_RECORDINGS
-        .iter()
-        .find(|(p, _)| *p == file || p.ends_with(&format!("/{file}")))
-        .map(|(_, t)| *t)
-}
-
-/// The instruction a recording answers (the text after `The instruction: "` in its last user message),
-/// to type it into the chat for the offline demo.
-pub fn recorded_instruction(recording_json: &str) -> Option<String> {
-    let rec = crate::model::Recording::from_json_str(recording_json).ok()?;
-    let ex = rec.exchanges.first()?;
-    let text = crate::model::replay_key(&ex.request);
-    let start = text.rfind("The instruction: \"")? + "The instruction: \"".len();
-    let rest = &text[start..];
-    let end = rest.find("\"\n").unwrap_or(rest.len());
-    Some(rest[..end].trim_end_matches('"').to_string())
-}
 
 /// What a demo link asks for: the query parameters of the page.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -275,7 +156,7 @@ pub struct RunSummary {
     pub chat: Vec<super::ChatEntry>,
 }
 
-impl BtApp {
+impl AppCore {
     /// The names of the built-in scenes.
     pub fn builtin_scene_names() -> Vec<&'static str> {
         BUILTIN_SCENES.iter().map(|s| s.name).collect()
@@ -283,7 +164,7 @@ impl BtApp {
 
     /// Opens a built-in scene by name with its first tree (unsaved changes are dropped: this is the
     /// handle's and the demo links' way in, the menu asks first).
-    pub fn open_builtin_scene(&mut self, name: &str) -> Result<(), String> {
+    pub(super) fn open_builtin_scene(&mut self, name: &str) -> Result<(), String> {
         let b = builtin_scene(name).ok_or_else(|| {
             format!(
                 "no built-in scene \"{name}\" (there are {})",
@@ -291,22 +172,18 @@ impl BtApp {
             )
         })?;
         let scene = b.scene()?;
-        self.doc = Document::new(scene, Some(builtin_dir(b.name)), None);
-        self.doc.tree_path = b
+        let mut doc = Document::new(scene, Some(builtin_dir(b.name)), None);
+        doc.tree_path = b
             .trees
             .first()
             .map(|(t, _)| PathBuf::from(format!("{t}.mdsl")));
-        self.scene_json = self.doc.scene.environment.to_json_string();
-        self.scene_json_error = None;
-        self.graph.select(None);
-        self.breakpoints.clear();
-        self.rebuild_world();
+        self.replace_document(doc);
         self.status = format!("Opened the built-in {} scene.", b.name);
         Ok(())
     }
 
     /// Loads one of the scene's trees by name (file name without `.mdsl`) as an undoable edit.
-    pub fn open_scene_tree(&mut self, name: &str) -> Result<(), String> {
+    pub(super) fn open_scene_tree(&mut self, name: &str) -> Result<(), String> {
         let name = name.trim().trim_end_matches(".mdsl");
         let text = self
             .doc
@@ -341,32 +218,21 @@ impl BtApp {
     /// Replaces the tree by `text` (MDSL, Mistreevous JSON or BehaviorTree.CPP XML, told apart by
     /// `file_name`'s extension, else by content) as one undoable step; a text that does not parse is
     /// refused with the reason and the tree stays.
-    pub fn open_tree_text(&mut self, file_name: &str, text: &str) -> Result<(), String> {
-        use crate::format::{btcpp, json, mdsl, Format};
+    pub(super) fn open_tree_text(&mut self, file_name: &str, text: &str) -> Result<(), String> {
         let name = Some(file_name).filter(|n| !n.is_empty());
-        let parsed = match Format::detect(name, text) {
-            Format::Mdsl => mdsl::parse(text),
-            Format::Json => json::import(text),
-            Format::BtCpp => btcpp::import(text),
-        };
-        let tree =
-            parsed.map_err(|e| format!("{file_name}:{e} (the current tree is unchanged)"))?;
-        self.doc.previous = Some(self.doc.tree().clone());
-        self.doc.editor.replace("open tree", tree);
-        self.doc.tree_changed();
+        let (tree, _) = crate::format::read_tree(name, text)
+            .map_err(|e| format!("{file_name}:{e} (the current tree is unchanged)"))?;
+        self.replace_tree("open tree", tree);
         if let Some(n) = name {
             self.doc.tree_path = Some(PathBuf::from(n));
         }
-        self.graph.select(None);
-        self.breakpoints.clear();
-        self.reset_run();
         self.status = format!("Opened {file_name}");
         Ok(())
     }
 
     /// Runs `n` ticks now (stopping early when the run ends or waits for a visual check) and pauses
     /// playback; returns the last tick.
-    pub fn step_ticks(&mut self, n: u32) -> u64 {
+    pub(super) fn step_ticks(&mut self, n: u32) -> u64 {
         if let Some(r) = &mut self.run {
             r.playing = false;
             r.cursor = r.frames.len() - 1;
@@ -382,7 +248,7 @@ impl BtApp {
     }
 
     /// Starts playback (from the start again when the run has ended), or pauses it.
-    pub fn set_playing(&mut self, on: bool) {
+    pub(super) fn set_playing(&mut self, on: bool) {
         if on && self.run.as_ref().is_some_and(|r| r.finished()) {
             self.reset_run();
         }
@@ -393,27 +259,17 @@ impl BtApp {
     }
 
     /// Sets the playback speed (simulated seconds per second, 0.25 to 64).
-    pub fn set_speed(&mut self, speed: f32) {
+    pub(super) fn set_speed(&mut self, speed: f32) {
         if speed.is_finite() {
-            self.speed = speed.clamp(0.25, 64.0);
+            self.settings.speed = speed.clamp(0.25, 64.0);
             if let Some(r) = &mut self.run {
-                r.speed = self.speed;
+                r.speed = self.settings.speed;
             }
         }
     }
 
-    /// Starts the run over (same tree, seed and perception).
-    pub fn reset(&mut self) {
-        self.reset_run();
-    }
-
-    /// The app's status line.
-    pub fn status(&self) -> &str {
-        &self.status
-    }
-
-    /// The run's state for the JavaScript handle and tests.
-    pub fn run_summary(&self) -> RunSummary {
+    /// The run's state for the JavaScript handle and tests; `frames` is how many frames the view drew.
+    pub fn run_summary(&self, frames: u64) -> RunSummary {
         let tree = self.doc.tree();
         let shown = self.run.as_ref().map(|r| r.shown());
         let nodes = tree
@@ -469,57 +325,51 @@ impl BtApp {
             paused_because: self.run.as_ref().and_then(|r| r.paused_because.clone()),
             errors,
             status: self.status.clone(),
-            frames: self.frames_drawn,
+            frames,
             nodes,
-            perception: if self.ask_person {
-                "ask".into()
-            } else if self.use_vlm {
-                "vlm".into()
-            } else if self.misjudge > 0.0 {
-                format!("misjudge:{}", self.misjudge)
-            } else {
-                "truth".into()
+            perception: match self.settings.perception {
+                PerceptionKind::Ask => "ask".into(),
+                PerceptionKind::Vlm => "vlm".into(),
+                PerceptionKind::Misjudging(r) => format!("misjudge:{r}"),
+                PerceptionKind::Truth => "truth".into(),
             },
             chat: self.chat.entries.clone(),
         }
     }
 
-    /// Sets who answers visual checks: `truth` (the simulator), `misjudge:<rate>` (truth that misjudges
-    /// stained empty cups at that rate), `vlm` (the model in the chat settings) or `ask` (the person at
-    /// the app, with Yes / No); the run starts over. Read by [`crate::sim::PerceptionSpec::parse`].
-    pub fn set_perception(&mut self, kind: &str) -> Result<(), String> {
+    /// Who answers visual checks, by name: `truth` (the simulator), `misjudge:<rate>` (truth that
+    /// misjudges stained empty cups at that rate), `vlm` (the model in the chat settings) or `ask` (the
+    /// person at the app, with Yes / No). Read by [`crate::sim::PerceptionSpec::parse`] (the one factory).
+    pub fn perception_named(kind: &str) -> Result<PerceptionKind, String> {
         use crate::sim::PerceptionSpec;
-        let (vlm, misjudge, ask) = match PerceptionSpec::parse(kind)? {
-            PerceptionSpec::Truth => (false, 0.0, false),
-            PerceptionSpec::Misjudge(r) => (false, r, false),
-            PerceptionSpec::Vlm(_) => (true, 0.0, false),
-            PerceptionSpec::Ask => (false, 0.0, true),
+        Ok(match PerceptionSpec::parse(kind)? {
+            PerceptionSpec::Truth => PerceptionKind::Truth,
+            PerceptionSpec::Misjudge(r) if r > 0.0 => PerceptionKind::Misjudging(r),
+            PerceptionSpec::Misjudge(_) => PerceptionKind::Truth,
+            PerceptionSpec::Vlm(_) => PerceptionKind::Vlm,
+            PerceptionSpec::Ask => PerceptionKind::Ask,
             PerceptionSpec::Scripted { .. } => {
                 return Err("scripted perception is for the command line (bt-builder run)".into())
             }
-        };
-        self.use_vlm = vlm;
-        self.misjudge = misjudge;
-        self.ask_person = ask;
-        self.reset_run();
-        Ok(())
+        })
     }
 
     /// Points the chat (and VLM visual checks) at an OpenAI-compatible server; an empty `api_key` leaves
     /// the key as it is. The key stays in memory (the browser build also keeps it in the tab's
     /// `sessionStorage`), never in a saved file.
-    pub fn set_model(&mut self, base_url: &str, model: &str, api_key: &str) {
+    pub(super) fn set_model(&mut self, base_url: &str, model: &str, api_key: &str) {
         self.chat.settings.provider = ProviderKind::OpenAi;
         self.chat.settings.base_url = base_url.trim().to_string();
         self.chat.settings.model = model.trim().to_string();
         if !api_key.is_empty() {
             self.chat.api_key = api_key.to_string();
         }
+        self.chat.forget_replay();
     }
 
     /// Switches the chat to the built-in recording of the current scene (if it has one) and types the
     /// recorded instruction into the chat box: sending it plans offline, without a key.
-    pub fn use_builtin_replay(&mut self) -> Result<(), String> {
+    pub(super) fn use_builtin_replay(&mut self) -> Result<(), String> {
         let name = self.doc.scene.name.clone();
         let path = builtin_scene(&name)
             .and_then(|b| b.recording())
@@ -527,10 +377,11 @@ impl BtApp {
             .ok_or("no built-in recording")?;
         let text = builtin_recording(path).ok_or("no built-in recording")?;
         self.chat.settings.provider = ProviderKind::Replay(path.to_string());
+        self.chat.forget_replay();
         if let Some(i) = recorded_instruction(text) {
-            self.chat.input = i;
+            self.events.push(super::CoreEvent::ChatDraft(i));
         }
-        self.left = super::LeftTab::Chat;
+        self.events.push(super::CoreEvent::ShowChat);
         Ok(())
     }
 
@@ -556,8 +407,8 @@ impl BtApp {
         DemoLink::parse(query).gpu
     }
 
-    /// Applies a demo link's query string (see [`BtApp::apply_link`]).
-    pub fn apply_query(&mut self, query: &str) -> Vec<String> {
+    /// Applies a demo link's query string (see [`AppCore::apply_link`]).
+    pub(super) fn apply_query(&mut self, query: &str) -> Vec<String> {
         self.apply_link(&DemoLink::parse(query))
     }
 
@@ -574,7 +425,7 @@ impl BtApp {
     }
 
     /// Applies a demo link; returns what could not be done (unknown parameters, names not found).
-    pub fn apply_link(&mut self, link: &DemoLink) -> Vec<String> {
+    pub(super) fn apply_link(&mut self, link: &DemoLink) -> Vec<String> {
         let mut problems: Vec<String> = link
             .unknown
             .iter()
@@ -591,8 +442,7 @@ impl BtApp {
             }
         }
         if let Some(seed) = link.seed {
-            self.seed = seed;
-            self.reset_run();
+            let _ = self.apply(Command::SetSeed(seed));
         }
         if let Some(speed) = link.speed {
             self.set_speed(speed);

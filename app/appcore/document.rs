@@ -36,6 +36,9 @@ pub struct Document {
     saved_text: String,
     /// The previous version of the tree, to show what changed (the paper's red dashed lines).
     pub previous: Option<Tree>,
+    /// Counts changes of the tree (every edit, text change that parses differently, undo, redo): what
+    /// depends on the tree (the run) is rebuilt when it moves, not by hand at each call site.
+    pub revision: u64,
     /// The last change marks with the two trees they were computed from: the graph asks every frame.
     marks_cache: Mutex<Option<(Tree, Tree, HashSet<NodeId>)>>,
 }
@@ -63,6 +66,7 @@ impl Document {
             scene_findings: Vec::new(),
             saved_text: text,
             previous: None,
+            revision: 0,
             marks_cache: Mutex::new(None),
         };
         doc.recheck();
@@ -96,6 +100,7 @@ impl Document {
 
     /// After a tree change through the editor: re-print the text, re-verify.
     pub fn tree_changed(&mut self) {
+        self.revision += 1;
         self.text = mdsl::print(self.editor.tree());
         // Keep positions right for findings: re-parse the printed text so spans match what is shown.
         if let Ok(t) = mdsl::parse(&self.text) {
@@ -112,6 +117,7 @@ impl Document {
                 if !t.same_structure(self.editor.tree()) {
                     self.previous = Some(self.editor.tree().clone());
                     self.editor.replace("edit text", t);
+                    self.revision += 1;
                 } else {
                     self.editor.refresh_spans(&t);
                 }

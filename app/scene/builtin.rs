@@ -1,0 +1,142 @@
+//! The scenes and model recordings built into the program (the files of `scenes/`, embedded at build
+//! time): the one factory of built-in scenes for the app, the browser build and the command line, so the
+//! cafe demo opens anywhere, with no files around it.
+
+use std::path::PathBuf;
+
+/// A scene shipped inside the app (the files of `scenes/<name>`, embedded at build time).
+#[derive(Debug, Clone, Copy)]
+pub struct BuiltinScene {
+    /// The scene's folder name, e.g. `coffee`.
+    pub name: &'static str,
+    /// `environment.json`.
+    pub environment: &'static str,
+    /// `actions.json5`.
+    pub actions: &'static str,
+    /// The trees in `trees/`: file name without `.mdsl`, and text.
+    pub trees: &'static [(&'static str, &'static str)],
+}
+
+/// The four scenes of `scenes/`, the cafe demo first.
+pub const BUILTIN_SCENES: &[BuiltinScene] = &[
+    BuiltinScene {
+        name: "cafe",
+        environment: include_str!("../../scenes/cafe/environment.json"),
+        actions: include_str!("../../scenes/cafe/actions.json5"),
+        trees: &[(
+            "clear_cups",
+            include_str!("../../scenes/cafe/trees/clear_cups.mdsl"),
+        )],
+    },
+    BuiltinScene {
+        name: "coffee",
+        environment: include_str!("../../scenes/coffee/environment.json"),
+        actions: include_str!("../../scenes/coffee/actions.json5"),
+        trees: &[(
+            "make_coffee",
+            include_str!("../../scenes/coffee/trees/make_coffee.mdsl"),
+        )],
+    },
+    BuiltinScene {
+        name: "wipe",
+        environment: include_str!("../../scenes/wipe/environment.json"),
+        actions: include_str!("../../scenes/wipe/actions.json5"),
+        trees: &[(
+            "wipe_table",
+            include_str!("../../scenes/wipe/trees/wipe_table.mdsl"),
+        )],
+    },
+    BuiltinScene {
+        name: "cookies",
+        environment: include_str!("../../scenes/cookies/environment.json"),
+        actions: include_str!("../../scenes/cookies/actions.json5"),
+        trees: &[(
+            "take_out_cookies",
+            include_str!("../../scenes/cookies/trees/take_out_cookies.mdsl"),
+        )],
+    },
+];
+
+/// Model recordings shipped inside the app, by their path in the repository: the replay provider of the
+/// offline demo.
+pub const BUILTIN_RECORDINGS: &[(&str, &str)] = &[(
+    "scenes/cafe/replays/clear_cups.json",
+    include_str!("../../scenes/cafe/replays/clear_cups.json"),
+)];
+
+/// The built-in scene called `name`.
+pub fn builtin_scene(name: &str) -> Option<&'static BuiltinScene> {
+    BUILTIN_SCENES.iter().find(|s| s.name == name)
+}
+
+/// The folder a built-in scene stands for (`scenes/<name>`), kept as the document's scene folder so that
+/// the session remembers which scene was open.
+pub fn builtin_dir(name: &str) -> PathBuf {
+    PathBuf::from("scenes").join(name)
+}
+
+/// The built-in scene a folder stands for: its last path component names it (`scenes/coffee` or
+/// `coffee`). Used where folders stand for built-in scenes: in the browser.
+pub fn builtin_scene_at(dir: &std::path::Path) -> Option<&'static BuiltinScene> {
+    builtin_scene(dir.file_name()?.to_str()?)
+}
+
+impl BuiltinScene {
+    /// The scene with its trees.
+    pub fn scene(&self) -> Result<super::Scene, String> {
+        let mut s = super::Scene::from_strs(self.name, self.environment, self.actions)
+            .map_err(|e| format!("built-in scene {}: {e}", self.name))?;
+        s.trees = self
+            .trees
+            .iter()
+            .map(|(name, text)| super::TreeFile {
+                name: (*name).into(),
+                text: (*text).into(),
+            })
+            .collect();
+        Ok(s)
+    }
+
+    /// The built-in recording made on this scene, if there is one.
+    pub fn recording(&self) -> Option<&'static str> {
+        let prefix = format!("scenes/{}/", self.name);
+        BUILTIN_RECORDINGS
+            .iter()
+            .find(|(p, _)| p.starts_with(&prefix))
+            .map(|(p, _)| *p)
+    }
+}
+
+/// The text of a built-in recording, by its path (or any path ending in it, or its file name).
+pub fn builtin_recording(file: &str) -> Option<&'static str> {
+    let file = file.trim().trim_start_matches("./");
+    BUILTIN_RECORDINGS
+        .iter()
+        .find(|(p, _)| *p == file || p.ends_with(&format!("/{file}")))
+        .map(|(_, t)| *t)
+}
+
+/// The instruction a recording answers (the text after `The instruction: "` in its last user message),
+/// to type it into the chat for the offline demo.
+pub fn recorded_instruction(recording_json: &str) -> Option<String> {
+    let rec = crate::model::Recording::from_json_str(recording_json).ok()?;
+    let ex = rec.exchanges.first()?;
+    let text = crate::model::replay_key(&ex.request);
+    let start = text.rfind("The instruction: \"")? + "The instruction: \"".len();
+    let rest = &text[start..];
+    let end = rest.find("\"\n").unwrap_or(rest.len());
+    Some(rest[..end].trim_end_matches('"').to_string())
+}
+
+/// The cafe demo the app opens on.
+pub fn demo_scene() -> super::Scene {
+    BUILTIN_SCENES[0]
+        .scene()
+        .expect("the built-in demo scene is valid (tests load it)")
+}
+
+/// A built-in scene by the name or folder a user gives (`cafe`, `scenes/cafe`, `./scenes/cafe/`).
+pub fn scene_named(name_or_dir: &str) -> Option<&'static BuiltinScene> {
+    let t = name_or_dir.trim().trim_end_matches('/');
+    builtin_scene(t).or_else(|| builtin_scene_at(std::path::Path::new(t)))
+}

@@ -1,0 +1,383 @@
+//! The panels drawn over the core: the MDSL text, the run timeline, the graph with its inspector, the
+//! 3D viewport with the head-camera inset, and the Scene tab. Each reads the [`AppCore`] and sends
+//! [`Command`]s; what a panel owns (a text being typed, the soft-wrap toggle) lives in its own state.
+
+use super::graph::{GraphAction, GraphEditor, GraphInput};
+use super::highlight::{layout, Mark};
+use super::scene_editor::SceneEditorState;
+use super::viewport::{self, Orbit};
+use crate::appcore::{AppCore, Command, TreeEdit};
+use crate::exec::State;
+use crate::render::RenderScene;
+use crate::scene::Severity;
+use crate::sim::{head_camera_at, scene_of_snapshot};
+use crate::tree::NodeId;
+use std::sync::Arc;
+
+/// The MDSL text panel's own state: the text as typed (the core's text is taken over when the tree
+/// changes elsewhere, unless the user is typing), and the soft-wrap toggle (kept in egui's memory).
+#[derive(Default)]
+pub struct TextPanel {
+    text: String,
+    revision: Option<u64>,
+    editing: bool,
+    /// Wrap long lines to the panel instead of scrolling sideways.
+    pub wrap: bool,
+}
+
+impl TextPanel {
+    pub fn show(&mut self, ui: &mut egui::Ui, core: &AppCore, out: &mut Vec<Command>) {
+        let doc = core.document();
+        if self.revision != Some(doc.revision) && !self.editing {
+            self.text = doc.text.clone();
+        }
+        self.revision = Some(doc.revision);
+        ui.horizontal(|ui| {
+            ui.heading("Tree (MDSL)");
+            if doc.is_dirty() {
+                ui.label("● unsaved").on_hover_text(
+                    "The tree differs from its file (the autosaved session keeps it)",
+                );
+            }
+            ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
+                ui.checkbox(&mut self.wrap, "Wrap")
+                    .on_hover_text("Wrap long lines to the panel (otherwise they scroll sideways)");
+            });
+        });
+        if let Some(e) = &doc.text_error {
+            ui.colored_label(
+                egui::Color32::from_rgb(0xe5, 0x48, 0x48),
+                format!(
+                    "{}:{}: {} — the graph shows the last valid tree",
+                    e.line, e.col, e.message
+                ),
+            );
+        }
+        let mut marks: Vec<Mark> = doc
+            .findings
+            .iter()
+            .filter(|f| f.line > 0)
+            .map(|f| Mark {
+                line: f.line,
+                col: f.col.max(1),
+                error: f.severity == Severity::Error,
+            })
+            .collect();
+        if let Some(e) = &doc.text_error {
+            marks.push(Mark {
+                line: e.line,
+                col: e.col,
+                error: true,
+            });
+        }
+        let dark = ui.visuals().dark_mode;
+        let wrap_on = self.wrap;
+        let font = egui::TextStyle::Monospace.resolve(ui.style());
+        let mut layouter = |ui: &egui::Ui, buf: &dyn egui::TextBuffer, wrap: f32| {
+            let mut job = layout(buf.as_str(), &marks, dark, font.clone());
+            // Without soft wrap long lines scroll sideways; with it they wrap at the panel's width.
+            job.wrap.max_width = if wrap_on { wrap } else { f32::INFINITY };
+            ui.fonts_mut(|f| f.layout_job(job))
+        };
+        let findings_height = (doc.findings.len().min(6) as f32) * 18.0 + 8.0;
+        let scroll = if self.wrap {
+            egui::ScrollArea::vertical()
+        } else {
+            egui::ScrollArea::both()
+        };
+        scroll
+            .id_salt("text")
+            .max_height((ui.available_height() - findings_height).max(80.0))
+            .show(ui, |ui| {
+                let r = ui.add(
+                    egui::TextEdit::multiline(&mut self.text)
+                        .id_salt("mdsl")
+                        .code_editor()
+                        .desired_width(f32::INFINITY)
+                        .desired_rows(24)
+                        .layouter(&mut layouter),
+                );
+                self.editing = r.has_focus();
+                if r.changed() {
+                    out.push(Command::SetTreeText(self.text.clone()));
+                }
+            });
+        for f in &doc.findings {
+            let c = if f.severity == Severity::Error {
+                egui::Color32::from_rgb(0xe5, 0x48, 0x48)
+            } else {
+                egui::Color32::from_rgb(0xe0, 0xa0, 0x20)
+            };
+            ui.colored_label(c, format!("{}:{} {}", f.line, f.col, f.message));
+        }
+    }
+}
+
+/// The environment JSON being typed in the Scene tab: taken from the core whenever the scene changes.
+#[derive(Default)]
+pub struct SceneJson {
+    text: String,
+    revision: Option<u64>,
+    /// Revert was pressed since the last Apply: the last refusal is not shown.
+    reverted: bool,
+}
+
+impl SceneJson {
+    /// The text, refreshed from the core's scene when it changed since.
+    pub fn text_mut(&mut self, core: &AppCore) -> &mut String {
+        if self.revision != Some(core.scene_revision()) {
+            self.revision = Some(core.scene_revision());
+            self.text = core.document().scene.environment.to_json_string();
+            self.reverted = false;
+        }
+        &mut self.text
+    }
+
+    /// Drops what was typed: the scene's JSON again.
+    pub fn revert(&mut self, core: &AppCore) {
+        self.revision = None;
+        self.text_mut(core);
+        self.reverted = true;
+    }
+}
+
+pub fn timeline(ui: &mut egui::Ui, core: &AppCore, out: &mut Vec<Command>) {
+    let Some(r) = core.run() else {
+        ui.colored_label(
+            egui::Color32::from_rgb(0xe5, 0x48, 0x48),
+            core.run_error().unwrap_or("No run."),
+        );
+        return;
+    };
+    let n = r.frames.len();
+    ui.horizontal(|ui| {
+        let root = r.root();
+        ui.label(format!(
+            "Tick {} / {} · {:.1} s simulated · tree {}",
+            r.shown().tick,
+            r.frames.last().map(|f| f.tick).unwrap_or(0),
+            r.shown().snapshot.time,
+            root.as_str()
+        ));
+        if let Some(why) = &r.paused_because {
+            ui.label(format!("· paused: {why}"));
+        }
+        if !r.is_live() && ui.button("Back to live").clicked() {
+            out.push(Command::ShowFrame(n - 1));
+        }
+    });
+    let mut cursor = r.cursor;
+    ui.spacing_mut().slider_width = ui.available_width() - 60.0;
+    if ui
+        .add(egui::Slider::new(&mut cursor, 0..=n.saturating_sub(1)).show_value(false))
+        .changed()
+    {
+        out.push(Command::ShowFrame(cursor));
+    }
+    if let Some(step) = &r.shown().step {
+        ui.label(format!("Now: {step}"));
+    }
+    let shown_tick = r.shown().tick;
+    egui::ScrollArea::vertical()
+        .id_salt("events")
+        .stick_to_bottom(true)
+        .show(ui, |ui| {
+            for e in r
+                .run
+                .sim_events()
+                .iter()
+                .filter(|e| e.tick <= shown_tick && (e.what != "started"))
+                .rev()
+                .take(200)
+                .collect::<Vec<_>>()
+                .into_iter()
+                .rev()
+            {
+                let failed = e.what == "failed";
+                let text = format!(
+                    "{:>5} {:6.1}s  {}  {}  {}  {}",
+                    e.tick, e.time, e.action, e.step, e.what, e.detail
+                );
+                if failed {
+                    ui.colored_label(egui::Color32::from_rgb(0xe5, 0x48, 0x48), text);
+                } else {
+                    ui.monospace(text);
+                }
+            }
+        });
+}
+
+pub fn viewport(ui: &mut egui::Ui, core: &AppCore, orbit: &mut Orbit, has_gpu: bool) {
+    let rect = ui.available_rect_before_wrap();
+    let response = ui.allocate_rect(rect, egui::Sense::click_and_drag());
+    let pan =
+        response.dragged_by(egui::PointerButton::Secondary) || ui.input(|i| i.modifiers.shift);
+    let scroll = if response.hovered() {
+        ui.input(|i| i.smooth_scroll_delta.y)
+    } else {
+        0.0
+    };
+    if response.dragged() || scroll != 0.0 {
+        orbit.interact(response.drag_delta(), pan, scroll);
+    }
+    let Some(r) = core.run() else {
+        ui.painter().text(
+            rect.center(),
+            egui::Align2::CENTER_CENTER,
+            core.run_error().unwrap_or_default(),
+            egui::FontId::proportional(14.0),
+            egui::Color32::LIGHT_RED,
+        );
+        return;
+    };
+    let frame = r.shown();
+    let world = r.run.world();
+    let scene: Arc<RenderScene> = Arc::new(scene_of_snapshot(
+        world,
+        &frame.snapshot,
+        frame.focus.as_deref(),
+    ));
+    viewport::paint(ui, rect, 1, scene.clone(), orbit.camera(), has_gpu);
+    // The head camera inset, bottom right.
+    let w = (rect.width() * 0.3).clamp(120.0, 360.0);
+    let inset = egui::Rect::from_min_size(
+        rect.right_bottom() - egui::vec2(w + 8.0, w * 0.75 + 8.0),
+        egui::vec2(w, w * 0.75),
+    );
+    viewport::paint(
+        ui,
+        inset,
+        2,
+        scene,
+        head_camera_at(world, &frame.snapshot),
+        has_gpu,
+    );
+    ui.painter().rect_stroke(
+        inset,
+        2.0,
+        egui::Stroke::new(1.5, egui::Color32::WHITE),
+        egui::StrokeKind::Outside,
+    );
+    ui.painter().text(
+        inset.left_top() + egui::vec2(4.0, 2.0),
+        egui::Align2::LEFT_TOP,
+        "head camera",
+        egui::FontId::proportional(12.0),
+        egui::Color32::WHITE,
+    );
+    if let Some(f) = &frame.focus {
+        ui.painter().text(
+            rect.left_top() + egui::vec2(8.0, 6.0),
+            egui::Align2::LEFT_TOP,
+            format!("target: {f}"),
+            egui::FontId::proportional(13.0),
+            egui::Color32::from_rgb(0xff, 0xa5, 0x20),
+        );
+    }
+}
+
+pub fn graph(
+    ui: &mut egui::Ui,
+    core: &AppCore,
+    graph: &mut GraphEditor,
+    out: &mut Vec<Command>,
+) -> Vec<GraphAction> {
+    let doc = core.document();
+    let states: Vec<Option<State>> = core
+        .run()
+        .map(|r| r.shown().states.clone())
+        .unwrap_or_default();
+    let state_of = |id: NodeId| states.get(id.0 as usize).copied().flatten();
+    let changed = doc.changed_nodes();
+    let findings = doc.findings_by_node();
+    let names: Vec<String> = doc
+        .scene
+        .actions
+        .names()
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    let input = GraphInput {
+        tree: doc.tree(),
+        states: &state_of,
+        changed: &changed,
+        breakpoints: core.breakpoints(),
+        findings: &findings,
+        names: &names,
+    };
+    let selected = graph.selected();
+    let mut edit = None;
+    egui::Panel::right("inspector").resizable(true).default_size(230.0).show(ui, |ui| {
+        ui.heading("Inspector");
+        match selected {
+            Some(id) => edit = super::inspector::show(ui, doc.tree(), id, &doc.scene).map(|c| (id, c)),
+            None => {
+                ui.weak("Click a node to inspect it; right-click for add, delete, wrap, unwrap, change kind and breakpoints; drag to reorder or move.");
+            }
+        }
+        if !core.breakpoints().is_empty() {
+            ui.separator();
+            ui.label(format!("{} breakpoint(s): the run pauses when such a node starts", core.breakpoints().len()));
+        }
+    });
+    let actions = graph.show(ui, &input);
+    if let Some((node, call)) = edit {
+        out.push(Command::EditTree(TreeEdit::EditCall {
+            node,
+            name: call.name,
+            args: call.args,
+        }));
+    }
+    actions
+}
+
+pub fn scene(
+    ui: &mut egui::Ui,
+    core: &AppCore,
+    editor: &mut SceneEditorState,
+    json: &mut SceneJson,
+    out: &mut Vec<Command>,
+) {
+    let doc = core.document();
+    egui::ScrollArea::vertical().show(ui, |ui| {
+        let mut environment = doc.scene.environment.clone();
+        if let Some(change) = super::scene_editor::show(ui, &mut environment, editor) {
+            out.push(Command::SetEnvironment {
+                environment: Box::new(environment),
+                change,
+            });
+        }
+        ui.separator();
+        for f in &doc.scene_findings {
+            let c = if f.severity == Severity::Error {
+                egui::Color32::from_rgb(0xe5, 0x48, 0x48)
+            } else {
+                egui::Color32::from_rgb(0xe0, 0xa0, 0x20)
+            };
+            ui.colored_label(c, format!("{}: {}", f.path, f.message));
+        }
+        ui.horizontal(|ui| {
+            ui.label("Environment JSON");
+            if ui.button("Apply").clicked() {
+                out.push(Command::ApplySceneJson(json.text_mut(core).clone()));
+            }
+            if ui.button("Revert").clicked() {
+                json.revert(core);
+            }
+        });
+        if let Some(e) = core.scene_error().filter(|_| !json.reverted) {
+            ui.colored_label(egui::Color32::from_rgb(0xe5, 0x48, 0x48), e);
+        }
+        egui::ScrollArea::both()
+            .id_salt("scene_json")
+            .max_height(360.0)
+            .show(ui, |ui| {
+                ui.add(
+                    egui::TextEdit::multiline(json.text_mut(core))
+                        .id_salt("scene_json_text")
+                        .code_editor()
+                        .desired_width(f32::INFINITY),
+                );
+            });
+    });
+}
