@@ -1,6 +1,7 @@
 //! The one integration-test binary: every test module links once.
 
 mod actions;
+mod app_core;
 mod btcpp;
 mod check_images;
 mod claims;

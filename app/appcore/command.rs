@@ -148,6 +148,9 @@ pub enum Command {
     NewConversation,
     /// Restores tree version `i` (0-based) as an undoable edit.
     RestoreVersion(usize),
+    /// Runs tree version `i` (0-based): restores it when the tree shown is another, then starts the run
+    /// from the beginning (the chat's "Run this version" after its confirm step).
+    RunVersion(usize),
     /// Loads the tree of chat line `i` (a reply with verifier errors) as a version marked unverified.
     LoadUnverified(usize),
     /// The model settings (everything but the key).
@@ -312,6 +315,19 @@ impl AppCore {
             Command::CancelChat => self.cancel_chat(),
             Command::NewConversation => self.new_conversation(),
             Command::RestoreVersion(i) => self.restore_version(i),
+            Command::RunVersion(i) => {
+                let text = self
+                    .chat
+                    .version_text(i)
+                    .ok_or_else(|| format!("there is no tree version {}", i + 1))?;
+                if text != self.doc.text {
+                    self.restore_version(i);
+                }
+                self.sync();
+                self.reset_run();
+                self.set_playing(true);
+                self.status = format!("Running tree version {}.", i + 1);
+            }
             Command::LoadUnverified(i) => self.load_unverified(i),
             Command::SetModelSettings(s) => {
                 let prompts_moved = s.prompts_dir != self.chat.settings.prompts_dir;

@@ -16,6 +16,7 @@ mod files;
 mod links;
 mod run_state;
 mod session;
+mod world_view;
 
 pub use ask::{answer as answer_person, PersonAsk, Picture, IMAGE_SIZE};
 pub use chat::{ChatSession, ChatState, Entry as ChatEntry, ModelSettings, ProviderKind};
@@ -26,6 +27,7 @@ pub use run_state::{Frame, PerceptionKind, RunState};
 pub use session::Session;
 #[cfg(target_arch = "wasm32")]
 pub use session::WEB_STORAGE_KEY;
+pub use world_view::{world_view, AssetView, ObjectView, WorldView};
 
 use crate::model::{Provider, Wake};
 use crate::planner::PromptSet;

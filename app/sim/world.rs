@@ -179,6 +179,8 @@ pub struct Snapshot {
     pub base: [f64; 3],
     /// Robot joint positions.
     pub q: Vec<f64>,
+    /// The object the robot holds (index into [`World::objects`]).
+    pub held: Option<usize>,
 }
 
 /// The whole simulated world.
@@ -556,6 +558,7 @@ impl World {
                 .collect(),
             base: self.robot.base,
             q: self.robot.q.clone(),
+            held: self.held.map(|h| h.object),
         }
     }
 

@@ -26,6 +26,7 @@ enum DialogKind {
 pub(super) enum LeftTab {
     Chat,
     Scene,
+    World,
 }
 
 /// The whole app: the core and the panels' own state.
@@ -476,10 +477,13 @@ impl BtApp {
         ui.horizontal(|ui| {
             ui.selectable_value(&mut self.left, LeftTab::Chat, "Chat");
             ui.selectable_value(&mut self.left, LeftTab::Scene, "Scene");
+            ui.selectable_value(&mut self.left, LeftTab::World, "World")
+                .on_hover_text("What is on or in each asset, what the robot holds, liquid and stains, at the tick shown");
         });
         ui.separator();
         match self.left {
             LeftTab::Chat => self.chat.show(ui, &self.core, &mut self.queue),
+            LeftTab::World => panels::world_state(ui, &self.core),
             LeftTab::Scene => panels::scene(
                 ui,
                 &self.core,

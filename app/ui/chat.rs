@@ -31,6 +31,8 @@ pub struct ChatPanel {
     save_dialog: Option<std::sync::mpsc::Receiver<Option<std::path::PathBuf>>>,
     ptt: Option<crate::voice::PushToTalk>,
     speaker: Option<crate::voice::Speaker>,
+    /// A version waiting for the "run this version?" confirmation.
+    confirm_run: Option<usize>,
     /// Problems of the panel's own (voice, dialogs), sent to the chat as [`Command::ChatError`].
     notes: Vec<String>,
 }
@@ -51,6 +53,62 @@ fn wake(ctx: &egui::Context) -> crate::model::Wake {
 }
 
 impl ChatPanel {
+    /// The confirm step before a version runs (the paper's interface has the person approve a tree before
+    /// the robot executes it): what will run, its verifier findings and who answers visual checks.
+    fn confirm_run_window(&mut self, ctx: &egui::Context, core: &AppCore, out: &mut Vec<Command>) {
+        let Some(v) = self.confirm_run else {
+            return;
+        };
+        let current = core
+            .chat()
+            .version_text(v)
+            .is_some_and(|t| t == core.document().text);
+        let findings = &core.document().findings;
+        let errors = findings
+            .iter()
+            .filter(|f| f.severity == crate::verify::Severity::Error)
+            .count();
+        let perception = match core.run_settings().perception {
+            crate::appcore::PerceptionKind::Truth => "the simulator's ground truth".to_string(),
+            crate::appcore::PerceptionKind::Misjudging(r) => {
+                format!(
+                    "ground truth misjudging stained cups {:.0}% of the time",
+                    r * 100.0
+                )
+            }
+            crate::appcore::PerceptionKind::Vlm => {
+                format!("the model ({})", core.chat().settings.describe())
+            }
+            crate::appcore::PerceptionKind::Ask => "you (ask me)".into(),
+        };
+        egui::Modal::new(egui::Id::new("confirm_run")).show(ctx, |ui| {
+            ui.heading(format!("Run tree version {}?", v + 1));
+            if !current {
+                ui.label("It replaces the tree shown (undoable with Ctrl+Z).");
+            } else if errors > 0 {
+                ui.colored_label(
+                    egui::Color32::from_rgb(0xe5, 0x48, 0x48),
+                    format!("The verifier finds {errors} error(s) in it."),
+                );
+            } else {
+                ui.label(format!(
+                    "The verifier finds no errors ({} warning(s)).",
+                    findings.len()
+                ));
+            }
+            ui.label(format!("Visual checks are answered by {perception}."));
+            ui.horizontal(|ui| {
+                if ui.button("▶ Run").clicked() {
+                    out.push(Command::RunVersion(v));
+                    self.confirm_run = None;
+                }
+                if ui.button("Cancel").clicked() {
+                    self.confirm_run = None;
+                }
+            });
+        });
+    }
+
     /// Takes in the panel's own work (voice, dialogs) and the core's events for it.
     pub fn poll(
         &mut self,
@@ -144,6 +202,7 @@ impl ChatPanel {
         if self.show_settings {
             self.settings_window(&ctx, core, out);
         }
+        self.confirm_run_window(&ctx, core, out);
         out.extend(self.notes.drain(..).map(Command::ChatError));
     }
 
@@ -215,6 +274,13 @@ impl ChatPanel {
                     );
                     if ui.small_button("Restore").clicked() {
                         out.push(Command::RestoreVersion(version));
+                    }
+                    if ui
+                        .small_button("▶ Run this version…")
+                        .on_hover_text("Load this version (if it is not the tree shown) and run it, after you confirm")
+                        .clicked()
+                    {
+                        self.confirm_run = Some(version);
                     }
                 });
                 if !warnings.is_empty() {

@@ -113,6 +113,268 @@ impl TextPanel {
     }
 }
 
+/// The selected node's history in the run: each change of its state with the tick (click to show that
+/// tick), and for visual checks the question, the answer, who answered and the image they saw.
+fn node_history(ui: &mut egui::Ui, core: &AppCore, id: NodeId, out: &mut Vec<Command>) {
+    let Some(r) = core.run() else {
+        return;
+    };
+    let tree = core.document().tree();
+    let Some(node) = tree.get(id) else {
+        return;
+    };
+    let mut changes: Vec<(usize, u64, State)> = Vec::new();
+    let mut last: Option<State> = None;
+    for (i, f) in r.frames.iter().enumerate() {
+        let s = f.states.get(id.0 as usize).copied().flatten();
+        if s != last {
+            if let Some(s) = s {
+                changes.push((i, f.tick, s));
+            }
+            last = s;
+        }
+    }
+    let ran = changes.iter().filter(|c| c.2 == State::Running).count();
+    let ok = changes.iter().filter(|c| c.2 == State::Succeeded).count();
+    let failed = changes.iter().filter(|c| c.2 == State::Failed).count();
+    egui::CollapsingHeader::new(format!(
+        "History: ran {ran}×, succeeded {ok}, failed {failed}"
+    ))
+    .id_salt(("history", id.0))
+    .default_open(true)
+    .show(ui, |ui| {
+        egui::ScrollArea::vertical()
+            .id_salt(("history_list", id.0))
+            .max_height(160.0)
+            .show(ui, |ui| {
+                if changes.is_empty() {
+                    ui.weak("Not run yet.");
+                }
+                for (i, tick, s) in changes.iter().rev().take(200) {
+                    let color = match s {
+                        State::Failed => egui::Color32::from_rgb(0xe5, 0x48, 0x48),
+                        State::Succeeded => egui::Color32::from_rgb(0x3c, 0xa0, 0x50),
+                        _ => ui.visuals().text_color(),
+                    };
+                    let link = ui.add(
+                        egui::Label::new(
+                            egui::RichText::new(format!("tick {tick}: {}", s.as_str()))
+                                .color(color),
+                        )
+                        .sense(egui::Sense::click()),
+                    );
+                    if link.on_hover_text("Show this tick").clicked() {
+                        out.push(Command::ShowFrame(*i));
+                    }
+                }
+            });
+    });
+    // A visual check's answers: the records of its question (answered from outside), else ground truth.
+    let question = node.kind.call().and_then(|c| {
+        c.args.iter().find_map(|a| match a {
+            crate::tree::Arg::Str(s) => Some(s.clone()),
+            _ => None,
+        })
+    });
+    let Some(question) =
+        question.filter(|_| node.kind.call().is_some_and(|c| c.name.ends_with("Check")))
+    else {
+        return;
+    };
+    let records: Vec<_> = r
+        .run
+        .visual_records()
+        .iter()
+        .filter(|v| v.question == question)
+        .collect();
+    ui.label(format!("Asks: \u{201c}{question}\u{201d}"));
+    if records.is_empty() {
+        if ok + failed > 0 {
+            ui.weak("Answered by the simulator's ground truth (no image is sent).");
+        }
+        return;
+    }
+    for v in records.iter().rev().take(5) {
+        let (answer, reason) = match &v.judgement {
+            crate::sim::Judgement::Yes(r) => ("yes", r.as_str()),
+            crate::sim::Judgement::No(r) => ("no", r.as_str()),
+            crate::sim::Judgement::CannotJudge(r) => ("cannot judge", r.as_str()),
+            crate::sim::Judgement::Pending => ("pending", ""),
+        };
+        let by = v
+            .evidence
+            .as_ref()
+            .map(|e| e.model.clone())
+            .unwrap_or_else(|| "ground truth".into());
+        ui.group(|ui| {
+            ui.label(format!("tick {}: {answer} (by {by})", v.tick));
+            if !reason.is_empty() {
+                ui.label(egui::RichText::new(reason).small().weak());
+            }
+            if let Some(png) = v
+                .evidence
+                .as_ref()
+                .map(|e| &e.image_png)
+                .filter(|p| !p.is_empty())
+            {
+                let key = format!("history-{}-{}-{}", id.0, v.tick, png.len());
+                let tex = ui
+                    .ctx()
+                    .data_mut(|d| d.get_temp::<egui::TextureHandle>(egui::Id::new(&key)));
+                let tex = tex.or_else(|| {
+                    let (w, h, rgba) = super::chat::decode_png(png)?;
+                    let img = egui::ColorImage::from_rgba_unmultiplied([w, h], &rgba);
+                    let t = ui
+                        .ctx()
+                        .load_texture(&key, img, egui::TextureOptions::LINEAR);
+                    ui.ctx()
+                        .data_mut(|d| d.insert_temp(egui::Id::new(&key), t.clone()));
+                    Some(t)
+                });
+                if let Some(t) = tex {
+                    ui.image((t.id(), egui::vec2(192.0, 144.0)));
+                }
+            }
+        });
+    }
+}
+
+/// Marks on a strip under the timeline's slider: red where an action failed, blue where a visual check
+/// was answered; hovering names it, clicking shows that tick.
+fn markers(
+    ui: &mut egui::Ui,
+    r: &crate::appcore::RunState,
+    slider: egui::Rect,
+    out: &mut Vec<Command>,
+) {
+    let n = r.frames.len();
+    let (strip, _) = ui.allocate_exact_size(egui::vec2(slider.width(), 10.0), egui::Sense::hover());
+    if n < 2 {
+        return;
+    }
+    let strip = egui::Rect::from_min_size(egui::pos2(slider.left(), strip.top()), strip.size());
+    // The handle's radius keeps the slider's ends inset; the marks follow the same span.
+    let inset = slider.height() / 2.0;
+    let x_of =
+        |i: usize| strip.left() + inset + (strip.width() - 2.0 * inset) * i as f32 / (n - 1) as f32;
+    let frame_of = |tick: u64| r.frames.partition_point(|f| f.tick < tick).min(n - 1);
+    let red = egui::Color32::from_rgb(0xe5, 0x48, 0x48);
+    let blue = egui::Color32::from_rgb(0x3b, 0x82, 0xf6);
+    let mut marks: Vec<(usize, egui::Color32, String)> = Vec::new();
+    for e in r.run.sim_events() {
+        if e.what == "failed" {
+            marks.push((
+                frame_of(e.tick),
+                red,
+                format!("tick {}: {} failed: {}", e.tick, e.action, e.detail),
+            ));
+        } else if e.what.starts_with("perceived") {
+            marks.push((
+                frame_of(e.tick),
+                blue,
+                format!("tick {}: {} {}", e.tick, e.action, e.what),
+            ));
+        }
+    }
+    let painter = ui.painter_at(strip);
+    let pointer = ui.input(|i| i.pointer.hover_pos());
+    let mut hovered: Option<(usize, String)> = None;
+    for (i, color, text) in marks {
+        let x = x_of(i);
+        let rect = egui::Rect::from_min_max(
+            egui::pos2(x - 1.5, strip.top()),
+            egui::pos2(x + 1.5, strip.bottom()),
+        );
+        painter.rect_filled(rect, 0.0, color);
+        if pointer.is_some_and(|p| rect.expand2(egui::vec2(2.0, 0.0)).contains(p)) {
+            hovered = Some((i, text));
+        }
+    }
+    if let Some((i, text)) = hovered {
+        egui::Tooltip::always_open(
+            ui.ctx().clone(),
+            ui.layer_id(),
+            egui::Id::new("timeline_mark"),
+            egui::PopupAnchor::Pointer,
+        )
+        .show(|ui| ui.label(text));
+        if ui.input(|inp| inp.pointer.primary_clicked()) {
+            out.push(Command::ShowFrame(i));
+        }
+    }
+}
+
+/// The world-state tab: what is on or in each asset, what the robot holds, liquid, stains, dirt and doors
+/// at the frame shown.
+pub fn world_state(ui: &mut egui::Ui, core: &AppCore) {
+    let Some(r) = core.run() else {
+        ui.weak(core.run_error().unwrap_or("No run."));
+        return;
+    };
+    let v = crate::appcore::world_view(r.run.world(), &r.shown().snapshot);
+    ui.label(format!("At {:.1} s (tick {})", v.time, r.shown().tick));
+    ui.label(match &v.held {
+        Some(h) => format!("The robot holds {h}."),
+        None => "The robot holds nothing.".into(),
+    });
+    egui::ScrollArea::vertical()
+        .id_salt("world_state")
+        .show(ui, |ui| {
+            ui.strong("Assets");
+            egui::Grid::new("world_assets")
+                .striped(true)
+                .num_columns(2)
+                .show(ui, |ui| {
+                    for a in &v.assets {
+                        ui.label(&a.name);
+                        let mut parts = Vec::new();
+                        if !a.on.is_empty() {
+                            parts.push(format!("on it: {}", a.on.join(", ")));
+                        }
+                        if !a.inside.is_empty() {
+                            parts.push(format!("in it: {}", a.inside.join(", ")));
+                        }
+                        if a.liquid > 0.0 {
+                            parts.push(format!("{:.0} ml liquid", a.liquid * 1000.0));
+                        }
+                        if a.dirt > 0.0 {
+                            parts.push(format!("dirt {:.0}%", a.dirt * 100.0));
+                        }
+                        if let Some(open) = a.open {
+                            parts.push(if open { "open" } else { "closed" }.into());
+                        }
+                        if parts.is_empty() {
+                            parts.push("empty".into());
+                        }
+                        ui.label(parts.join("; "));
+                        ui.end_row();
+                    }
+                });
+            ui.separator();
+            ui.strong("Objects");
+            egui::Grid::new("world_objects")
+                .striped(true)
+                .num_columns(3)
+                .show(ui, |ui| {
+                    for o in &v.objects {
+                        ui.label(&o.name);
+                        ui.label(&o.place);
+                        let mut parts = Vec::new();
+                        if o.liquid > 0.0 {
+                            parts.push(format!("{:.0} ml {}", o.liquid * 1000.0, o.liquid_kind));
+                        } else {
+                            parts.push("no liquid".into());
+                        }
+                        if let Some(s) = o.stain {
+                            parts.push(format!("stained ({:.0}%)", s * 100.0));
+                        }
+                        ui.label(parts.join(", "));
+                        ui.end_row();
+                    }
+                });
+        });
+}
+
 /// The environment JSON being typed in the Scene tab: taken from the core whenever the scene changes.
 #[derive(Default)]
 pub struct SceneJson {
@@ -168,12 +430,11 @@ pub fn timeline(ui: &mut egui::Ui, core: &AppCore, out: &mut Vec<Command>) {
     });
     let mut cursor = r.cursor;
     ui.spacing_mut().slider_width = ui.available_width() - 60.0;
-    if ui
-        .add(egui::Slider::new(&mut cursor, 0..=n.saturating_sub(1)).show_value(false))
-        .changed()
-    {
+    let slider = ui.add(egui::Slider::new(&mut cursor, 0..=n.saturating_sub(1)).show_value(false));
+    if slider.changed() {
         out.push(Command::ShowFrame(cursor));
     }
+    markers(ui, r, slider.rect, out);
     if let Some(step) = &r.shown().step {
         ui.label(format!("Now: {step}"));
     }
@@ -314,6 +575,10 @@ pub fn graph(
             None => {
                 ui.weak("Click a node to inspect it; right-click for add, delete, wrap, unwrap, change kind and breakpoints; drag to reorder or move.");
             }
+        }
+        if let Some(id) = selected {
+            ui.separator();
+            node_history(ui, core, id, out);
         }
         if !core.breakpoints().is_empty() {
             ui.separator();

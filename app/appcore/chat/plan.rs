@@ -274,6 +274,8 @@ impl AppCore {
                     version_index + 1
                 );
                 if was_demo {
+                    // The recording's tree stands in for the built-in one: nothing the user changed.
+                    self.doc.mark_saved();
                     if self.doc.previous.is_none() {
                         // The first version: all of it is new (the shipped tree shown before is the same).
                         self.doc.previous = crate::format::mdsl::parse("root { wait }").ok();

@@ -1,0 +1,204 @@
+//! The egui-free app core driven by commands alone, as the panels, the browser handle and the UI tests
+//! drive it: edits, undo, derived state rebuilt from revisions, breakpoints that follow their node, the
+//! conversation from a recording, "run this version", and the world-state view of a finished run.
+
+use bt_builder::appcore::{world_view, AppCore, ChatEntry, Command, ProviderKind, StartOptions};
+use bt_builder::tree::NodeId;
+use std::time::{Duration, Instant};
+
+fn core() -> AppCore {
+    AppCore::new(&StartOptions {
+        no_session: true,
+        ..Default::default()
+    })
+}
+
+/// The node whose call is `name`.
+fn by_call(core: &AppCore, name: &str) -> NodeId {
+    let tree = core.document().tree();
+    tree.ids()
+        .find(|&id| tree.node(id).kind.call().is_some_and(|c| c.name == name))
+        .unwrap_or_else(|| panic!("no node {name}"))
+}
+
+/// Polls the core (as frames do) until `done` or 20 s pass.
+fn poll_until(core: &mut AppCore, done: impl Fn(&AppCore) -> bool) {
+    let start = Instant::now();
+    let mut t = 0.0;
+    while !done(core) {
+        assert!(start.elapsed() < Duration::from_secs(20), "timed out");
+        t += 0.016;
+        core.poll(t, 0.016);
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+#[test]
+fn a_text_edit_rebuilds_the_run_and_undo_restores_the_tree() {
+    let mut c = core();
+    let before = c.document().text.clone();
+    let tree_before = c.document().tree().clone();
+    c.apply(Command::StepTicks(5)).unwrap();
+    assert_eq!(c.run().unwrap().shown().tick, 5);
+    let edited = before.replacen("sequence {", "sequence {\n            wait [10]", 1);
+    assert_ne!(edited, before);
+    c.apply(Command::SetTreeText(edited)).unwrap();
+    // The tree changed, so the run is a fresh one of the new tree.
+    assert_eq!(c.run().unwrap().shown().tick, 0);
+    assert!(c.document().text.contains("wait [10]"));
+    c.apply(Command::Undo).unwrap();
+    // The same tree (the text is printed again, so the file's comment is not part of it).
+    assert!(c.document().tree().same_structure(&tree_before));
+    assert!(!c.document().text.contains("wait [10]"));
+    // A text that does not parse keeps the tree and says where.
+    c.apply(Command::SetTreeText("root { sequence {".into()))
+        .unwrap();
+    assert!(c.document().text_error.is_some());
+    assert!(c.document().tree().all_preorder().len() > 3);
+}
+
+#[test]
+fn a_breakpoint_stays_on_its_node_when_a_sibling_is_inserted_before_it() {
+    let mut c = core();
+    let pick = by_call(&c, "PickUp");
+    c.apply(Command::ToggleBreakpoint(pick)).unwrap();
+    let text = c.document().text.clone();
+    let line = text
+        .lines()
+        .find(|l| l.contains("action [PickUp"))
+        .unwrap()
+        .to_string();
+    let indent: String = line.chars().take_while(|c| c.is_whitespace()).collect();
+    let edited = text.replacen(&line, &format!("{indent}wait [5]\n{line}"), 1);
+    c.apply(Command::SetTreeText(edited)).unwrap();
+    assert!(c.document().text.contains("wait [5]"));
+    let bp: Vec<NodeId> = c.breakpoints().iter().copied().collect();
+    assert_eq!(bp.len(), 1);
+    let node = c.document().tree().node(bp[0]);
+    assert_eq!(
+        node.kind.call().map(|k| k.name.as_str()),
+        Some("PickUp"),
+        "the breakpoint is still on PickUp"
+    );
+    // And the run pauses there.
+    c.apply(Command::SetPlaying(true)).unwrap();
+    poll_until(&mut c, |c| !c.run().unwrap().playing);
+    assert!(
+        c.run()
+            .unwrap()
+            .paused_because
+            .as_deref()
+            .unwrap_or("")
+            .contains("breakpoint"),
+        "{:?}",
+        c.run().unwrap().paused_because
+    );
+}
+
+#[test]
+fn refused_commands_say_why_and_change_nothing() {
+    let mut c = core();
+    let text = c.document().text.clone();
+    let e = c
+        .apply(Command::OpenBuiltinScene("moon".into()))
+        .unwrap_err();
+    assert!(e.contains("moon"), "{e}");
+    let e = c
+        .apply(Command::ApplySceneJson("{ not json".into()))
+        .unwrap_err();
+    assert!(e.starts_with("Not applied"), "{e}");
+    assert_eq!(c.scene_error(), Some(e.as_str()));
+    let e = c.apply(Command::AnswerPerson(true)).unwrap_err();
+    assert!(e.contains("no visual check"), "{e}");
+    assert_eq!(c.document().text, text);
+}
+
+#[test]
+fn the_recorded_conversation_becomes_a_version_that_runs_after_confirmation() {
+    let mut c = core();
+    let mut s = c.chat().settings.clone();
+    s.provider = ProviderKind::Replay(
+        concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/scenes/cafe/replays/clear_cups.json"
+        )
+        .into(),
+    );
+    c.apply(Command::SetModelSettings(Box::new(s))).unwrap();
+    let json = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/scenes/cafe/replays/clear_cups.json"
+    ))
+    .unwrap();
+    let instruction = bt_builder::scene::builtin::recorded_instruction(&json).unwrap();
+    c.apply(Command::SendChat(instruction)).unwrap();
+    poll_until(&mut c, |c| {
+        c.chat()
+            .entries
+            .iter()
+            .any(|e| matches!(e, ChatEntry::Accepted { .. } | ChatEntry::Error(_)))
+    });
+    assert!(
+        c.chat()
+            .entries
+            .iter()
+            .any(|e| matches!(e, ChatEntry::Accepted { version: 0, .. })),
+        "{:?}",
+        c.chat().entries
+    );
+    // A hand edit, then "Run this version": version 1 is back and runs from the start.
+    let v1 = c.document().text.clone();
+    c.apply(Command::SetTreeText(v1.replacen(
+        "sequence {",
+        "sequence {\n            wait [3]",
+        1,
+    )))
+    .unwrap();
+    assert_ne!(c.document().text, v1);
+    c.apply(Command::RunVersion(0)).unwrap();
+    assert_eq!(c.document().text, v1);
+    assert!(c.run().unwrap().playing);
+    assert_eq!(c.run().unwrap().shown().tick, 0);
+    assert!(c.apply(Command::RunVersion(7)).is_err());
+}
+
+#[test]
+fn the_world_view_of_a_finished_cafe_run_has_the_cups_in_the_trash() {
+    let mut c = core();
+    let start = c.run().unwrap();
+    let v0 = world_view(start.run.world(), &start.shown().snapshot);
+    let on_table: Vec<&str> = v0
+        .assets
+        .iter()
+        .find(|a| a.name == "table")
+        .map(|a| a.on.iter().map(String::as_str).collect())
+        .unwrap();
+    assert!(
+        on_table.len() >= 2,
+        "cups on the table at the start: {v0:?}"
+    );
+    assert!(
+        v0.objects.iter().any(|o| o.liquid > 0.0),
+        "one holds coffee"
+    );
+    for _ in 0..100 {
+        if c.run().unwrap().finished() {
+            break;
+        }
+        c.apply(Command::StepTicks(100)).unwrap();
+    }
+    let r = c.run().unwrap();
+    assert!(r.finished());
+    let v = world_view(r.run.world(), &r.shown().snapshot);
+    let table = v.assets.iter().find(|a| a.name == "table").unwrap();
+    assert!(table.on.is_empty(), "{v:?}");
+    assert!(v.held.is_none());
+    for name in on_table {
+        let o = v.objects.iter().find(|o| o.name == name).unwrap();
+        assert!(o.place.contains("trash"), "{name}: {}", o.place);
+    }
+    // Scrubbing back shows the start again.
+    c.apply(Command::ShowFrame(0)).unwrap();
+    let r = c.run().unwrap();
+    assert_eq!(world_view(r.run.world(), &r.shown().snapshot), v0);
+}
