@@ -91,3 +91,64 @@ fn evaluate_window_runs_a_suite_in_the_background_and_shows_the_summary() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A reply as GPT-4o writes one for the cafe task: prose, then the dictionary in a fence.
+const PLAN: &str = "I'll pick up each cup; when one has liquid I pour it into the bucket first.\n```python\n{\n    \"MAIN_SEQUENCE\": 'sequence {\n        action [PickUp, \"cup\", \"table\", \"table_area\"]\n        selector {\n            sequence {\n                condition [VisualCheck, \"the cup contains liquid\"]\n                action [PourIntoBucket, \"cup\", \"bucket\", \"bucket_area\"]\n                action [ThrowAway, \"cup\", \"trash_can\", \"trash_area\"]\n            }\n            action [ThrowAway, \"cup\", \"trash_can\", \"trash_area\"]\n        }\n    }',\n    \"ULTIMATE_GOAL\": \"there are no cups on the table\",\n    \"WHERE_TO_CHECK_GOAL\": \"table_area\"\n}\n```";
+
+#[test]
+fn evaluate_window_plans_every_trial_with_the_chats_model() {
+    use crate::support::app::app_on_server;
+    use crate::support::openai_server::{Reply, TestServer};
+    let server = TestServer::start(|_, _| Reply::completion(PLAN));
+    let dir = std::env::temp_dir().join(format!("bt-ui-eval-model-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let r = root().display().to_string();
+    let suite = dir.join("planned.toml");
+    std::fs::write(
+        &suite,
+        format!(
+            "name = 'planned'\nseed = 2\nperception = 'truth'\n\
+             [[case]]\nname = 'cafe'\nscene = '{r}/scenes/cafe'\ntrials = 2\n\
+             instruction = 'Throw away all cups on the table; pour out any liquid first.'\n"
+        ),
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let mut h = app_on_server(no_session(), &server.url());
+    h.get_by_label("Evaluate…").click();
+    h.run_steps(2);
+    {
+        let p = h.state_mut().eval_panel_mut();
+        p.suite = suite.display().to_string();
+        p.out = out.display().to_string();
+    }
+    h.run_steps(1);
+    h.get_by_label_contains("plan each trial with the chat's model")
+        .click();
+    h.run_steps(1);
+    assert!(h.state_mut().eval_panel_mut().use_model);
+    h.get_by_label("Run").click();
+    h.run_steps(1);
+    let mut steps = 0;
+    while h.state_mut().eval_panel_mut().running() {
+        assert!(steps < 3000, "the evaluation did not finish in time");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+        h.run_steps(1);
+        steps += 1;
+    }
+    h.run_steps(2);
+    assert_eq!(h.state_mut().eval_panel_mut().error, None);
+    let results: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    let trials = results["trials"].as_array().expect("trials");
+    assert_eq!(trials.len(), 2);
+    for t in trials {
+        assert_eq!(t["model"], "test-model", "{t}");
+        assert_eq!(t["valid_tree"], true, "{t}");
+        assert!(t["model_calls"].as_u64().unwrap_or(0) >= 1, "{t}");
+    }
+    // Each trial planned afresh: one plan request per trial at least.
+    assert!(server.requests().len() >= 2, "{}", server.requests().len());
+    let _ = std::fs::remove_dir_all(&dir);
+}

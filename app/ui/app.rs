@@ -631,7 +631,15 @@ impl eframe::App for BtApp {
         }
         self.discard_prompt(&ctx);
         #[cfg(not(target_arch = "wasm32"))]
-        self.eval.window(&ctx);
+        {
+            let chat = self.core.chat();
+            self.eval.set_model(
+                chat.settings.provider_spec(),
+                chat.api_key.clone(),
+                chat.settings.describe(),
+            );
+            self.eval.window(&ctx);
+        }
         egui::Panel::top("toolbar").show(ui, |ui| self.toolbar(ui));
         #[cfg(not(target_arch = "wasm32"))]
         if let Some(kind) = self.dialog.take() {

@@ -47,6 +47,12 @@ pub struct EvalPanel {
     pub perception: String,
     /// Seed of each case's first trial ("" keeps the suite's).
     pub seed: String,
+    /// A fixed tree for every case when no model plans ("" keeps the cases' own).
+    pub tree: String,
+    /// Plan each trial with the chat's model (its settings and key) instead of the cases' fixed trees.
+    pub use_model: bool,
+    /// The chat's provider as the window last saw it, with the key typed in the settings (memory only).
+    model: Option<(crate::model::ProviderSpec, String, String)>,
     /// The latest progress: trials done and the total.
     pub progress: Option<(usize, usize)>,
     /// The finished run.
@@ -69,6 +75,9 @@ impl Default for EvalPanel {
             trials: String::new(),
             perception: "truth".into(),
             seed: String::new(),
+            tree: String::new(),
+            use_model: false,
+            model: None,
             progress: None,
             finished: None,
             error: None,
@@ -104,6 +113,13 @@ impl EvalPanel {
         self.progress = None;
         match self.options() {
             Ok((suite, mut opts)) => {
+                let source = match self.source() {
+                    Ok(s) => s,
+                    Err(e) => {
+                        self.error = Some(e);
+                        return;
+                    }
+                };
                 let (tx, rx) = channel();
                 let cancelled = Arc::new(AtomicBool::new(false));
                 let flag = cancelled.clone();
@@ -118,31 +134,30 @@ impl EvalPanel {
                         }
                         pwake();
                     };
-                    let result =
-                        run_suite(&suite, &opts, &ModelSource::None, &progress).and_then(|o| {
-                            if flag.load(Ordering::SeqCst) {
-                                return Err("cancelled".into());
-                            }
-                            store::write_outputs(&opts.out, &o.info, &o.records)?;
-                            let lines = stats::summaries(&o.info, &o.records)
-                                .into_iter()
-                                .map(|s| {
-                                    let mut rows: Vec<(String, String)> = s
-                                        .criteria
-                                        .iter()
-                                        .map(|(n, r)| (n.clone(), r.text()))
-                                        .collect();
-                                    rows.push(("All criteria".into(), s.success.text()));
-                                    (s.name, rows)
-                                })
-                                .collect();
-                            Ok(Finished {
-                                out: opts.out.clone(),
-                                lines,
-                                errors: o.errors,
-                                left: o.left,
+                    let result = run_suite(&suite, &opts, &source, &progress).and_then(|o| {
+                        if flag.load(Ordering::SeqCst) {
+                            return Err("cancelled".into());
+                        }
+                        store::write_outputs(&opts.out, &o.info, &o.records)?;
+                        let lines = stats::summaries(&o.info, &o.records)
+                            .into_iter()
+                            .map(|s| {
+                                let mut rows: Vec<(String, String)> = s
+                                    .criteria
+                                    .iter()
+                                    .map(|(n, r)| (n.clone(), r.text()))
+                                    .collect();
+                                rows.push(("All criteria".into(), s.success.text()));
+                                (s.name, rows)
                             })
-                        });
+                            .collect();
+                        Ok(Finished {
+                            out: opts.out.clone(),
+                            lines,
+                            errors: o.errors,
+                            left: o.left,
+                        })
+                    });
                     let _ = tx.send(Msg::Finished(result));
                     wake();
                 });
@@ -151,6 +166,28 @@ impl EvalPanel {
             }
             Err(e) => self.error = Some(e),
         }
+    }
+
+    /// Sets the model the window plans with when "plan with the chat's model" is on: the chat's provider
+    /// (built by the one factory, [`crate::model::ProviderSpec::build`]), its key and a description.
+    pub fn set_model(&mut self, spec: crate::model::ProviderSpec, key: String, describe: String) {
+        self.model = Some((spec, key, describe));
+    }
+
+    /// Where plans come from: the chat's model when asked for, else the cases' fixed trees.
+    fn source(&self) -> Result<ModelSource, String> {
+        if !self.use_model {
+            return Ok(ModelSource::None);
+        }
+        let (spec, key, _) = self
+            .model
+            .as_ref()
+            .ok_or("no model is set: choose one in the chat's ⚙ Settings")?;
+        let provider = spec.build(key)?;
+        Ok(ModelSource::Provider {
+            provider: Arc::new(provider),
+            model: spec.model_name(),
+        })
     }
 
     fn options(&self) -> Result<(Suite, EvalOptions), String> {
@@ -175,6 +212,9 @@ impl EvalPanel {
         }
         opts.seed = parse_opt("seed", &self.seed)?;
         opts.perception = perception;
+        if !self.use_model && !self.tree.trim().is_empty() {
+            opts.tree = Some(PathBuf::from(self.tree.trim()));
+        }
         // Leave a core to the UI.
         opts.jobs = std::thread::available_parallelism()
             .map(|n| n.get().saturating_sub(1).max(1))
@@ -339,6 +379,30 @@ impl EvalPanel {
                     egui::TextEdit::singleline(&mut self.seed)
                         .hint_text("the suite's")
                         .desired_width(80.0),
+                );
+                ui.end_row();
+                ui.label("Fixed tree");
+                ui.add_enabled(
+                    !running && !self.use_model,
+                    egui::TextEdit::singleline(&mut self.tree)
+                        .hint_text("the cases' own")
+                        .desired_width(260.0),
+                )
+                .on_hover_text("The tree every trial runs when no model plans (a baseline without model calls)");
+                ui.end_row();
+                ui.label("Plans");
+                let desc = self
+                    .model
+                    .as_ref()
+                    .map(|m| m.2.clone())
+                    .unwrap_or_else(|| "no model set".into());
+                ui.add_enabled(
+                    !running,
+                    egui::Checkbox::new(&mut self.use_model, format!("plan each trial with the chat's model ({desc})")),
+                )
+                .on_hover_text(
+                    "Off: the cases' fixed trees (no model calls). On: every trial asks the model for a tree from \
+                     its instruction, as `bt-builder eval --provider` does; perception `vlm` also uses it.",
                 );
                 ui.end_row();
             });
