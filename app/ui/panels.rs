@@ -40,8 +40,17 @@ impl TextPanel {
                 );
             }
             ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
-                ui.checkbox(&mut self.wrap, "Wrap")
-                    .on_hover_text("Wrap long lines to the panel (otherwise they scroll sideways)");
+                // Kept in egui's persisted memory with the panel sizes, so the layout survives a restart.
+                let id = egui::Id::new("mdsl_soft_wrap");
+                self.wrap = ui.data_mut(|d| d.get_persisted(id)).unwrap_or(self.wrap);
+                if ui
+                    .checkbox(&mut self.wrap, "Wrap")
+                    .on_hover_text("Wrap long lines to the panel (otherwise they scroll sideways)")
+                    .changed()
+                {
+                    let wrap = self.wrap;
+                    ui.data_mut(|d| d.insert_persisted(id, wrap));
+                }
             });
         });
         if let Some(e) = &doc.text_error {

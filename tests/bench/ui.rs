@@ -1,44 +1,111 @@
-//! UI frame-time benchmark: the real app driven headless (egui_kittest, no GPU) with a 300-node tree
-//! while it runs, against a baseline frame of a trivial egui UI measured in the same run
-//! (`cargo bench --bench ui`). Prints CPU time per frame; the goal is under 8 ms.
+//! UI frame-time benchmark (`cargo bench --bench ui`): the real app driven headless through egui_kittest
+//! at 1280x800 while a tree runs, against a baseline frame of a trivial egui UI measured in the same run.
+//!
+//! - CPU only (no GPU): the app with a 60-node and a 1,000-node tree running (goal: under 8 ms at 1,000).
+//! - With wgpu (Mesa's lavapipe here, a CPU Vulkan device): the app's whole frame rendered, the 3D
+//!   viewport and the head-camera inset included, on the cafe demo while it runs.
+//!
+//! Prints medians and 95th percentiles in ms per frame, and each as a ratio to the baseline.
 
 use bt_builder::ui::{BtApp, StartOptions};
+use egui_kittest::kittest::Queryable;
 use egui_kittest::Harness;
+use std::path::Path;
 use std::time::Instant;
 
-/// A tree of about 300 nodes: 60 sequences of four actions under a selector, inside the paper's template.
-fn big_tree() -> String {
+const SIZE: [f32; 2] = [1280.0, 800.0];
+
+/// A tree of about `n` nodes in the paper's shapes: a selector over sequences of a pick, a visual check
+/// and a throw-away, under the root.
+fn tree_of(n: usize) -> String {
     let mut s = String::from("root {\n    selector {\n");
-    for i in 0..60 {
-        s.push_str("        sequence {\n");
-        for j in 0..4 {
-            s.push_str(&format!(
-                "            action [PickUp, \"cup\", \"table\", \"table_area\"] /* {i}.{j} */\n"
-            ));
-        }
-        s.push_str("        }\n");
+    let mut count = 2;
+    let mut k = 0;
+    while count + 4 <= n {
+        s.push_str(&format!(
+            "        sequence {{\n            action [PickUp, \"cup\", \"table\", \"table_area\"]\n            condition [VisualCheck, \"the cup {k} is empty\"]\n            action [ThrowAway, \"cup\", \"trash_can\", \"trash_area\"]\n        }}\n"
+        ));
+        count += 4;
+        k += 1;
+    }
+    while count < n {
+        s.push_str("        wait [10]\n");
+        count += 1;
     }
     s.push_str("    }\n}\n");
     s
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
+fn stats(mut v: Vec<f64>) -> (f64, f64) {
     v.sort_by(|a, b| a.partial_cmp(b).expect("finite"));
-    v[v.len() / 2]
+    (v[v.len() / 2], v[v.len() * 95 / 100])
+}
+
+fn start(tree: Option<&Path>) -> StartOptions {
+    StartOptions {
+        tree: tree.map(Path::to_path_buf),
+        no_session: true,
+        ..Default::default()
+    }
+}
+
+/// Median and 95th percentile of `frames` app frames (CPU only), the tree running.
+fn cpu_frames(tree: Option<&Path>, frames: usize) -> (usize, f64, f64) {
+    let opts = start(tree);
+    let mut h = Harness::builder()
+        .with_size(SIZE)
+        .build_eframe(move |cc| BtApp::new(cc, opts));
+    h.run_steps(10);
+    let nodes = h.state().document().tree().len();
+    h.get_by_label("▶ Play").click();
+    h.run_steps(3);
+    let mut times = Vec::with_capacity(frames);
+    for _ in 0..frames {
+        let t = Instant::now();
+        h.step();
+        times.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    let (m, p) = stats(times);
+    (nodes, m, p)
+}
+
+/// Median and 95th percentile of whole frames rendered through wgpu: the app's step plus rendering the
+/// window (egui, the 3D viewport and the head-camera inset) and reading it back.
+fn gpu_frames(frames: usize) -> Result<(f64, f64, String), String> {
+    let opts = start(None);
+    let mut h = Harness::builder()
+        .with_size(SIZE)
+        .wgpu()
+        .build_eframe(move |cc| BtApp::new(cc, opts));
+    h.run_steps(5);
+    h.get_by_label("▶ Play").click();
+    h.run_steps(3);
+    // One render first: pipelines are built and the adapter is known.
+    let first = h.render()?;
+    let mut times = Vec::with_capacity(frames);
+    for _ in 0..frames {
+        let t = Instant::now();
+        h.step();
+        let img = h.render()?;
+        std::hint::black_box(img.as_raw().len());
+        times.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    let (m, p) = stats(times);
+    Ok((m, p, format!("{}x{}", first.width(), first.height())))
 }
 
 fn main() {
     let dir = std::env::temp_dir().join(format!("bt-bench-ui-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
-    let tree = dir.join("big.mdsl");
-    std::fs::write(&tree, big_tree()).expect("write tree");
+    let small = dir.join("sixty.mdsl");
+    let big = dir.join("thousand.mdsl");
+    std::fs::write(&small, tree_of(60)).expect("write tree");
+    std::fs::write(&big, tree_of(1000)).expect("write tree");
 
-    // Baseline: a trivial UI, same harness, same frame count.
-    let mut base = Harness::builder()
-        .with_size([1600.0, 960.0])
-        .build_ui(|ui| {
-            ui.label("baseline");
-        });
+    // Baseline: a trivial UI, same harness and size, same frame count.
+    let mut base = Harness::builder().with_size(SIZE).build_ui(|ui| {
+        ui.label("baseline");
+    });
     base.run_steps(10);
     let mut base_times = Vec::new();
     for _ in 0..200 {
@@ -46,46 +113,31 @@ fn main() {
         base.step();
         base_times.push(t.elapsed().as_secs_f64() * 1e3);
     }
+    let (b, _) = stats(base_times);
 
-    let mut h = Harness::builder()
-        .with_size([1600.0, 960.0])
-        .build_eframe(|cc| {
-            BtApp::new(
-                cc,
-                StartOptions {
-                    tree: Some(tree.clone()),
-                    no_session: true,
-                    ..Default::default()
-                },
-            )
-        });
-    h.run_steps(10);
-    let nodes = h.state().document().tree().len();
-    // Press Play so the run advances during the measured frames.
-    {
-        use egui_kittest::kittest::Queryable;
-        h.get_by_label("▶ Play").click();
-    }
-    h.run_steps(3);
-    let mut times = Vec::new();
-    for _ in 0..200 {
-        let t = Instant::now();
-        h.step();
-        times.push(t.elapsed().as_secs_f64() * 1e3);
-    }
-    let ticks = h.state().run_state().map(|r| r.frames.len()).unwrap_or(0);
-    let (b, m) = (median(base_times), median(times.clone()));
-    let p95 = {
-        let mut t = times;
-        t.sort_by(|a, b| a.partial_cmp(b).expect("finite"));
-        t[t.len() * 95 / 100]
-    };
-    println!("UI frame time, headless (CPU only, no GPU), {nodes}-node tree while running ({ticks} ticks recorded):");
-    println!("  baseline (one label):  {b:.3} ms per frame");
+    let (n60, m60, p60) = cpu_frames(Some(&small), 200);
+    let (n1k, m1k, p1k) = cpu_frames(Some(&big), 200);
+    println!("UI frame time at 1280x800 (release build; medians and 95th percentiles):");
+    println!("  baseline, one label, CPU only:      {b:.3} ms");
     println!(
-        "  app, median:           {m:.3} ms per frame ({:.1}x the baseline)",
-        m / b.max(1e-9)
+        "  app, {n60}-node tree running, CPU:     {m60:.3} ms (p95 {p60:.3}), {:.1}x the baseline",
+        m60 / b.max(1e-9)
     );
-    println!("  app, 95th percentile:  {p95:.3} ms per frame");
-    println!("  goal < 8 ms: {}", if m < 8.0 { "PASS" } else { "MISS" });
+    println!(
+        "  app, {n1k}-node tree running, CPU:  {m1k:.3} ms (p95 {p1k:.3}), {:.1}x the baseline, {:.2}x the 60-node frame",
+        m1k / b.max(1e-9),
+        m1k / m60.max(1e-9)
+    );
+    println!(
+        "  goal < 8 ms CPU at 1,000 nodes: {}",
+        if m1k < 8.0 { "met" } else { "MISSED" }
+    );
+    match gpu_frames(30) {
+        Ok((m, p, size)) => println!(
+            "  app with wgpu ({size} px: egui, the 3D viewport and the head-camera inset rendered and read back): {m:.1} ms (p95 {p:.1}), {:.1}x the CPU-only 60-node frame",
+            m / m60.max(1e-9)
+        ),
+        Err(e) => println!("  app with wgpu: not measured: {e}"),
+    }
+    let _ = std::fs::remove_dir_all(&dir);
 }
