@@ -365,6 +365,20 @@ mod web {
             js_sys::JSON::parse(&v.to_string())
         }
 
+        /// Where the last frame drew each panel and each graph node, in physical pixels, as
+        /// `bt-builder --screenshot --layout` writes it: `{window: [w, h], panels: {graph, text, viewport,
+        /// chat}, nodes: [{id, label, rect, label_px}]}`, so a page can check the graph is legible.
+        pub fn layout(&self) -> Result<JsValue, JsValue> {
+            let ctx = self
+                .facts
+                .ctx
+                .borrow()
+                .clone()
+                .ok_or_else(|| err("the app is not running"))?;
+            let v = self.with_app(|a| a.layout_json(&ctx))?;
+            js_sys::JSON::parse(&v.to_string())
+        }
+
         /// The built-in scenes and their trees: `{cafe: ["clear_cups"], ...}`.
         pub fn scenes() -> Result<JsValue, JsValue> {
             js_sys::JSON::parse(&AppCore::builtin_scene_trees_json())

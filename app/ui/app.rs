@@ -504,6 +504,18 @@ impl BtApp {
         super::web_browser::open_dropped(&self.web, dropped, ctx, &mut self.queue);
     }
 
+    /// The layout of the last frame drawn in `ctx` (see [`BtApp::layout_report`]), for the browser handle's
+    /// `layout()`: the window's size is the context's screen in physical pixels.
+    pub fn layout_json(&self, ctx: &egui::Context) -> serde_json::Value {
+        let ppp = ctx.pixels_per_point();
+        let r = ctx.content_rect();
+        let window = [
+            (r.width() * ppp).round() as usize,
+            (r.height() * ppp).round() as usize,
+        ];
+        self.layout_report(ctx, window)
+    }
+
     /// Where the panels and the graph's nodes were drawn this frame, in physical pixels, as
     /// `{"window": [w, h], "panels": {name: [x0, y0, x1, y1] or null}, "nodes": [..]}` (`--layout`).
     /// "graph" is the graph's canvas (without its inspector); "chat" is null while the Scene tab shows.

@@ -581,6 +581,29 @@ async function main() {
     await link.screenshot({ path: linkShot });
     console.log(`screenshot: ${linkShot}`);
     await link.close();
+
+    // 8b. At 1280x800 the graph fits its panel and is legible: every node inside the graph's rectangle with
+    // a label at least 12 px tall, read from the app's own layout (the handle's layout()).
+    const small = await browser.newPage({ viewport: { width: 1280, height: 800 } });
+    small.on("pageerror", (e) => problems.push(`[1280x800] page error: ${e.message}`));
+    await small.goto(`${server.url}/?session=0`, { waitUntil: "load" });
+    await firstFrame(small);
+    await small.waitForTimeout(1500);
+    const lay = await small.evaluate(() => window.btBuilder.layout());
+    const g = lay.panels.graph;
+    check(g && g[2] - g[0] > 100 && g[3] - g[1] > 100, `the graph panel has room at 1280x800: ${JSON.stringify(g)}`);
+    check(lay.nodes.length > 5, `the graph shows the tree's nodes at 1280x800 (${lay.nodes.length})`);
+    for (const n of lay.nodes) {
+      const [x0, y0, x1, y1] = n.rect;
+      check(x0 >= g[0] - 1 && y0 >= g[1] - 1 && x1 <= g[2] + 1 && y1 <= g[3] + 1,
+        `node ${n.id} ${n.label} ${JSON.stringify(n.rect)} is inside the graph ${JSON.stringify(g)}`);
+      check(n.label_px >= 12, `node ${n.id} ${n.label} has a ${n.label_px.toFixed(1)} px label (< 12)`);
+    }
+    summary.layout_1280x800 = { window: lay.window, graph: g, nodes: lay.nodes.length,
+      min_label_px: Math.min(...lay.nodes.map((n) => n.label_px)) };
+    console.log(`1280x800: ${lay.nodes.length} nodes inside the graph panel, labels >= ${summary.layout_1280x800.min_label_px.toFixed(1)} px`);
+    await small.screenshot({ path: path.join(args.out, "browser-1280x800.png") });
+    await small.close();
     await page.close();
   } finally {
     await browser.close();
