@@ -202,3 +202,57 @@ fn the_world_view_of_a_finished_cafe_run_has_the_cups_in_the_trash() {
     let r = c.run().unwrap();
     assert_eq!(world_view(r.run.world(), &r.shown().snapshot), v0);
 }
+
+#[test]
+fn undo_and_redo_walk_tree_and_scene_edits_in_the_order_they_were_made() {
+    let mut c = core();
+    let env0 = c.document().scene.environment.to_json_string();
+    // A scene edit: the environment with one more location.
+    let mut v: serde_json::Value = serde_json::from_str(&env0).unwrap();
+    let locs = v
+        .pointer_mut("/semantic_map_locations")
+        .and_then(|l| l.as_object_mut())
+        .expect("the cafe names its locations");
+    let first = locs.values().next().unwrap().clone();
+    locs.insert("window_area".into(), first);
+    let env1 = serde_json::to_string_pretty(&v).unwrap();
+    c.apply(Command::ApplySceneJson(env1)).unwrap();
+    let with_location = c.document().scene.environment.to_json_string();
+    assert!(with_location.contains("window_area"));
+    // Then a tree edit.
+    let text = c.document().text.clone();
+    c.apply(Command::SetTreeText(text.replacen(
+        "sequence {",
+        "sequence {\n            wait [7]",
+        1,
+    )))
+    .unwrap();
+    assert!(c.document().text.contains("wait [7]"));
+    assert!(c.can_undo());
+    c.apply(Command::Undo).unwrap();
+    assert!(
+        !c.document().text.contains("wait [7]"),
+        "the tree edit first"
+    );
+    assert!(c
+        .document()
+        .scene
+        .environment
+        .to_json_string()
+        .contains("window_area"));
+    c.apply(Command::Undo).unwrap();
+    assert_eq!(
+        c.document().scene.environment.to_json_string(),
+        env0,
+        "then the scene edit"
+    );
+    assert!(c.can_redo());
+    c.apply(Command::Redo).unwrap();
+    assert_eq!(
+        c.document().scene.environment.to_json_string(),
+        with_location
+    );
+    c.apply(Command::Redo).unwrap();
+    assert!(c.document().text.contains("wait [7]"));
+    assert!(!c.can_redo());
+}

@@ -189,7 +189,14 @@ impl AppCore {
     /// says why a command could not be carried out (the status line says it too); the state is then as
     /// it was.
     pub fn apply(&mut self, cmd: Command) -> Result<(), String> {
+        let history = !matches!(cmd, Command::Undo | Command::Redo);
+        let (doc_before, rev_before) = (self.doc_generation(), self.doc.revision);
         let r = self.apply_inner(cmd);
+        if history && self.doc_generation() == doc_before && self.doc.revision != rev_before {
+            // A tree change: one step of the tree's history in the common order.
+            self.undo_kinds.push(super::UndoKind::Tree);
+            self.redo_kinds.clear();
+        }
         self.sync();
         r
     }
@@ -240,21 +247,14 @@ impl AppCore {
                 }
             }
             Command::EditTree(edit) => self.edit_tree(edit)?,
-            Command::Undo => {
-                self.doc.undo();
-            }
-            Command::Redo => {
-                self.doc.redo();
-            }
+            Command::Undo => self.undo(),
+            Command::Redo => self.redo(),
             Command::CompareWithVersion(i) => self.compare_with_version(i),
             Command::SetEnvironment {
                 environment,
                 change,
             } => {
-                self.doc.scene.environment = *environment;
-                self.doc.recheck();
-                self.scene_json_error = None;
-                self.scene_rev += 1;
+                self.set_environment(*environment);
                 self.status = format!("Scene: {change}; the world was rebuilt.");
             }
             Command::ApplySceneJson(text) => self.apply_scene_json(&text)?,
@@ -451,10 +451,7 @@ impl AppCore {
         {
             return self.refuse_scene(format!("Not applied: the simulator cannot build it: {e}"));
         }
-        self.doc.scene.environment = env;
-        self.doc.recheck();
-        self.scene_json_error = None;
-        self.scene_rev += 1;
+        self.set_environment(env);
         self.status = "Scene updated; the world was rebuilt.".into();
         Ok(())
     }

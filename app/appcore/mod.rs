@@ -119,6 +119,13 @@ impl Default for Backends {
     }
 }
 
+/// Which history an undoable step is in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum UndoKind {
+    Tree,
+    Scene,
+}
+
 /// The run's settings: kept in the session, changed by commands.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RunSettings {
@@ -157,6 +164,15 @@ pub struct AppCore {
     wake: Option<Wake>,
     backends: Backends,
     events: Vec<CoreEvent>,
+    /// The history of undoable changes in order: which of the tree's and the scene's histories each step
+    /// is in, so Ctrl+Z undoes the latest change of either.
+    undo_kinds: Vec<UndoKind>,
+    redo_kinds: Vec<UndoKind>,
+    /// Environments before each scene edit (and after each undone one).
+    scene_undo: Vec<crate::scene::Environment>,
+    scene_redo: Vec<crate::scene::Environment>,
+    /// Counts documents opened (a new document has its own revisions).
+    doc_gen: u64,
     /// What the last demo link could not do.
     link_problems: Vec<String>,
     /// Bumped whenever the scene changes (opened, edited): the world is rebuilt.
@@ -252,6 +268,11 @@ impl AppCore {
             backends: Backends::default(),
             events: Vec::new(),
             link_problems: Vec::new(),
+            undo_kinds: Vec::new(),
+            redo_kinds: Vec::new(),
+            scene_undo: Vec::new(),
+            scene_redo: Vec::new(),
+            doc_gen: 0,
             scene_rev: 1,
             run_rev: 0,
             built: (0, 0, 0),
@@ -345,6 +366,85 @@ impl AppCore {
     /// What the last demo link ([`Command::ApplyLink`]) could not do: unknown parameters, names not found.
     pub fn link_problems(&self) -> &[String] {
         &self.link_problems
+    }
+
+    /// Counts documents opened, to tell a new document's revisions from the old one's.
+    fn doc_generation(&self) -> u64 {
+        self.doc_gen
+    }
+
+    /// Whether Ctrl+Z has something to undo (a tree or a scene change).
+    pub fn can_undo(&self) -> bool {
+        match self.undo_kinds.last() {
+            Some(UndoKind::Scene) => true,
+            _ => self.doc.editor.can_undo(),
+        }
+    }
+
+    /// Whether Ctrl+Shift+Z has something to redo.
+    pub fn can_redo(&self) -> bool {
+        match self.redo_kinds.last() {
+            Some(UndoKind::Scene) => true,
+            _ => self.doc.editor.can_redo(),
+        }
+    }
+
+    /// Replaces the environment as one undoable scene edit; the world is rebuilt.
+    fn set_environment(&mut self, env: crate::scene::Environment) {
+        let old = std::mem::replace(&mut self.doc.scene.environment, env);
+        self.scene_undo.push(old);
+        self.scene_redo.clear();
+        self.undo_kinds.push(UndoKind::Scene);
+        self.redo_kinds.clear();
+        self.doc.recheck();
+        self.scene_json_error = None;
+        self.scene_rev += 1;
+    }
+
+    /// Undoes the latest change, of the tree or of the scene.
+    fn undo(&mut self) {
+        match self.undo_kinds.last() {
+            Some(UndoKind::Scene) => {
+                self.undo_kinds.pop();
+                if let Some(env) = self.scene_undo.pop() {
+                    let now = std::mem::replace(&mut self.doc.scene.environment, env);
+                    self.scene_redo.push(now);
+                    self.redo_kinds.push(UndoKind::Scene);
+                    self.doc.recheck();
+                    self.scene_rev += 1;
+                    self.status = "Undid a scene edit; the world was rebuilt.".into();
+                }
+            }
+            _ => {
+                if self.doc.undo() {
+                    self.undo_kinds.pop();
+                    self.redo_kinds.push(UndoKind::Tree);
+                }
+            }
+        }
+    }
+
+    /// Redoes the latest undone change.
+    fn redo(&mut self) {
+        match self.redo_kinds.last() {
+            Some(UndoKind::Scene) => {
+                self.redo_kinds.pop();
+                if let Some(env) = self.scene_redo.pop() {
+                    let now = std::mem::replace(&mut self.doc.scene.environment, env);
+                    self.scene_undo.push(now);
+                    self.undo_kinds.push(UndoKind::Scene);
+                    self.doc.recheck();
+                    self.scene_rev += 1;
+                    self.status = "Redid a scene edit; the world was rebuilt.".into();
+                }
+            }
+            _ => {
+                if self.doc.redo() {
+                    self.redo_kinds.pop();
+                    self.undo_kinds.push(UndoKind::Tree);
+                }
+            }
+        }
     }
 
     /// The events produced since the last call.
@@ -471,6 +571,11 @@ impl AppCore {
     /// breakpoints dropped, the panels told.
     fn replace_document(&mut self, doc: Document) {
         self.doc = doc;
+        self.doc_gen += 1;
+        self.undo_kinds.clear();
+        self.redo_kinds.clear();
+        self.scene_undo.clear();
+        self.scene_redo.clear();
         self.scene_json_error = None;
         self.breakpoints.clear();
         self.scene_rev += 1;

@@ -289,16 +289,15 @@ impl BtApp {
                 }
             });
             ui.menu_button("Edit", |ui| {
-                let ed = &core.document().editor;
                 if ui
-                    .add_enabled(ed.can_undo(), egui::Button::new("Undo"))
+                    .add_enabled(core.can_undo(), egui::Button::new("Undo"))
                     .clicked()
                 {
                     out.push(Command::Undo);
                     ui.close();
                 }
                 if ui
-                    .add_enabled(ed.can_redo(), egui::Button::new("Redo"))
+                    .add_enabled(core.can_redo(), egui::Button::new("Redo"))
                     .clicked()
                 {
                     out.push(Command::Redo);
