@@ -597,3 +597,350 @@ fn the_mouse_wheel_pans_the_view() {
     assert!(after.y < before.y - 20.0, "{before:?} -> {after:?}");
     assert!((after.x - before.x).abs() < 0.5);
 }
+
+fn harness_sized(fixture: Fixture, size: Vec2) -> Harness<'static, Fixture> {
+    let mut h = Harness::builder().with_size(size).build_ui_state(
+        |ui, f: &mut Fixture| {
+            let states = &f.states;
+            let state_of = |id: NodeId| states.get(&id).copied();
+            let input = GraphInput {
+                tree: &f.tree,
+                states: &state_of,
+                changed: &f.changed,
+                breakpoints: &f.breakpoints,
+                findings: &f.findings,
+                names: &f.names,
+            };
+            let out = f.editor.show(ui, &input);
+            f.actions.extend(out);
+        },
+        fixture,
+    );
+    h.run_steps(4);
+    h.state_mut().actions.clear();
+    h
+}
+
+fn click(h: &mut Harness<'_, Fixture>, pos: Pos2, button: PointerButton) {
+    h.hover_at(pos);
+    h.run_steps(1);
+    press(h, pos, button, true);
+    press(h, pos, button, false);
+    h.run_steps(3);
+}
+
+fn shown(f: &Fixture) -> Vec<NodeId> {
+    f.editor.nodes_on_screen().iter().map(|n| n.id).collect()
+}
+
+/// The left strip of a branch node, where its ▾/▸ toggle is.
+fn toggle_of(f: &Fixture, id: NodeId) -> Pos2 {
+    let r = f.rect(id);
+    Pos2::new(r.left() + 6.0, r.center().y)
+}
+
+#[test]
+fn the_toggle_collapses_a_subtree_into_one_node_and_expands_it_again() {
+    let (tree, ids) = sample();
+    let mut h = harness(Fixture::new(tree));
+    assert_eq!(shown(h.state()).len(), 6, "a small tree opens unfolded");
+    let at = toggle_of(h.state(), ids.seq);
+    click(&mut h, at, PointerButton::Primary);
+    let f = h.state();
+    assert!(f.editor.is_collapsed(ids.seq));
+    assert_eq!(shown(f), vec![ids.root, ids.seq], "the subtree is hidden");
+    assert_eq!(f.editor.node_rect(ids.pick), None);
+    let seq = f
+        .editor
+        .nodes_on_screen()
+        .into_iter()
+        .find(|n| n.id == ids.seq)
+        .unwrap();
+    assert_eq!(seq.hidden, 4, "the badge counts the folded nodes");
+    assert!(
+        f.actions.is_empty(),
+        "the toggle does not select: {:?}",
+        f.actions
+    );
+    save_png(&mut h, "collapsed");
+
+    // The running node folded inside: the collapsed node shows the running colour.
+    h.state_mut().states.insert(ids.place, State::Running);
+    h.run_steps(2);
+    assert_eq!(h.state().editor.drawn_fill(ids.seq), Some(RUNNING));
+    h.state_mut().states.clear();
+
+    // The fold survives an edit elsewhere (a re-layout) and a resize.
+    let mut t = h.state().tree.clone();
+    let extra = t.alloc(Node::new(NodeKind::Action(Call::new("Wave", vec![]))));
+    t.attach(ids.retry, extra);
+    h.state_mut().tree = t;
+    h.run_steps(2);
+    h.set_size(Vec2::new(800.0, 500.0));
+    h.run_steps(3);
+    assert!(h.state().editor.is_collapsed(ids.seq));
+    assert_eq!(shown(h.state()), vec![ids.root, ids.seq]);
+
+    // Clicking the toggle again expands it.
+    let at = toggle_of(h.state(), ids.seq);
+    click(&mut h, at, PointerButton::Primary);
+    assert!(!h.state().editor.is_collapsed(ids.seq));
+    assert_eq!(shown(h.state()).len(), 7);
+}
+
+#[test]
+fn the_context_menu_collapses_expands_and_expands_all() {
+    let (tree, ids) = sample();
+    let mut h = harness(Fixture::new(tree));
+    let open_menu = |h: &mut Harness<'_, Fixture>, id: NodeId| {
+        let c = h.state().rect(id).center();
+        click(h, c, PointerButton::Secondary);
+    };
+    open_menu(&mut h, ids.retry);
+    h.get_by_label("Collapse").click();
+    h.run_steps(3);
+    assert!(h.state().editor.is_collapsed(ids.retry));
+    assert_eq!(h.state().editor.node_rect(ids.place), None);
+    open_menu(&mut h, ids.seq);
+    h.get_by_label("Collapse").click();
+    h.run_steps(3);
+    assert_eq!(shown(h.state()), vec![ids.root, ids.seq]);
+
+    // "Expand" opens one level; the retry stays folded.
+    open_menu(&mut h, ids.seq);
+    h.get_by_label("Expand").click();
+    h.run_steps(3);
+    assert_eq!(shown(h.state()).len(), 5);
+    assert!(h.state().editor.is_collapsed(ids.retry));
+    // "Expand all" on the sequence opens everything below it.
+    open_menu(&mut h, ids.seq);
+    h.get_by_label("Expand all").click();
+    h.run_steps(3);
+    assert_eq!(shown(h.state()).len(), 6);
+    assert!(h.state().editor.collapsed().is_empty());
+    // A leaf offers no folding.
+    open_menu(&mut h, ids.pick);
+    assert!(h.query_by_label("Collapse").is_none());
+}
+
+#[test]
+fn ctrl_f_highlights_matches_and_enter_jumps_to_them() {
+    let tree = bt_builder::format::mdsl::parse(&paper_tree(60)).unwrap();
+    let pours: Vec<NodeId> = tree
+        .all_preorder()
+        .into_iter()
+        .filter(|&n| matches!(&tree.node(n).kind, NodeKind::Action(c) if c.name == "Pour"))
+        .collect();
+    assert_eq!(pours.len(), 6);
+    let mut h = harness_sized(Fixture::new(tree), Vec2::new(700.0, 460.0));
+    // The tree was folded to fit: the Pour actions are hidden at first.
+    assert!(pours
+        .iter()
+        .all(|&p| h.state().editor.node_rect(p).is_none()));
+
+    h.hover_at(Pos2::new(300.0, 300.0));
+    h.run_steps(1);
+    h.key_press_modifiers(Modifiers::COMMAND, egui::Key::F);
+    h.run_steps(3);
+    assert!(
+        h.state().editor.search_open(),
+        "Ctrl+F opens the search bar"
+    );
+    h.event(Event::Text("POUR".into()));
+    h.run_steps(3);
+    let (matches, current) = h.state().editor.search_matches();
+    assert_eq!(matches, &pours[..], "case-insensitive, in tree order");
+    assert_eq!(current, None);
+    assert!(h.query_by_label("0 of 6").is_some());
+    save_png(&mut h, "search");
+
+    let view = h.state().editor.view_rect().unwrap();
+    let in_view = |h: &Harness<'_, Fixture>, id: NodeId| {
+        h.state()
+            .editor
+            .node_rect(id)
+            .is_some_and(|r| view.contains_rect(r))
+    };
+    h.key_press(egui::Key::Enter);
+    h.run_steps(3);
+    assert_eq!(h.state().editor.selected(), Some(pours[0]));
+    assert!(h.state().actions.contains(&GraphAction::Select(pours[0])));
+    assert!(in_view(&h, pours[0]), "the view pans to the match");
+    assert!(h.query_by_label("1 of 6").is_some());
+
+    for want in [pours[1], pours[2]] {
+        h.key_press(egui::Key::Enter);
+        h.run_steps(3);
+        assert_eq!(h.state().editor.selected(), Some(want));
+        assert!(in_view(&h, want));
+    }
+    h.key_press_modifiers(Modifiers::SHIFT, egui::Key::Enter);
+    h.run_steps(3);
+    assert_eq!(h.state().editor.selected(), Some(pours[1]));
+    h.key_press(egui::Key::F3);
+    h.run_steps(3);
+    assert_eq!(h.state().editor.selected(), Some(pours[2]));
+    assert!(in_view(&h, pours[2]));
+    assert!(h.query_by_label("3 of 6").is_some());
+    save_png(&mut h, "search-jumped");
+
+    h.key_press(egui::Key::Escape);
+    h.run_steps(3);
+    assert!(!h.state().editor.search_open(), "Escape closes the bar");
+    assert!(h.query_by_label("3 of 6").is_none());
+}
+
+#[test]
+fn the_minimap_shows_for_a_big_tree_and_clicking_it_pans() {
+    // A tree that fits shows no minimap.
+    let (tree, _) = sample();
+    let h = harness(Fixture::new(tree));
+    assert_eq!(h.state().editor.minimap_rect(), None);
+
+    let tree = bt_builder::format::mdsl::parse(&paper_tree(200)).unwrap();
+    let root = tree.main_root().unwrap();
+    let mut h = harness_sized(Fixture::new(tree), Vec2::new(700.0, 460.0));
+    h.state_mut().editor.expand_all();
+    h.run_steps(3);
+    let view = h.state().editor.view_rect().unwrap();
+    let mini = h
+        .state()
+        .editor
+        .minimap_rect()
+        .expect("a tree bigger than the view has a minimap");
+    assert!(view.contains_rect(mini));
+    assert!(mini.center().x > view.center().x && mini.center().y > view.center().y);
+    save_png(&mut h, "minimap");
+    let before = h.state().rect(root);
+    assert!(view.contains_rect(before), "the view starts at the root");
+
+    // A click near the minimap's bottom right shows the tree's far end.
+    let at = mini.right_bottom() - Vec2::new(6.0, 6.0);
+    click(&mut h, at, PointerButton::Primary);
+    let after = h.state().rect(root);
+    assert!(
+        after.center().y < before.center().y - 200.0,
+        "{before:?} -> {after:?}"
+    );
+    assert!(!view.intersects(after), "the root went out of view");
+    assert!(h.state().actions.is_empty(), "no node was selected");
+
+    // Dragging in the minimap to its top left comes back to the root.
+    let tl = mini.left_top() + Vec2::new(4.0, 4.0);
+    drag(&mut h, at, tl);
+    let back = h.state().rect(root);
+    assert!(view.intersects(back), "{back:?} in {view:?}");
+    assert!(moves(h.state()).is_empty());
+}
+
+/// The real app on a tree file, at a window size: every shown node (collapsed ones included) is
+/// inside the graph's canvas with labels of at least 12 physical pixels, and no two overlap.
+fn check_app_fit(tree: Option<&std::path::Path>, size: [f32; 2], nodes: usize) {
+    use bt_builder::ui::{BtApp, StartOptions};
+    let start = StartOptions {
+        no_session: true,
+        tree: tree.map(|p| p.to_path_buf()),
+        ..Default::default()
+    };
+    let mut h = Harness::builder()
+        .with_size(size)
+        .build_eframe(move |cc| BtApp::new(cc, start));
+    h.run_steps(6);
+    let ppp = h.ctx.pixels_per_point();
+    let f = GraphEditor::last_frame(&h.ctx).expect("the graph is drawn");
+    let what = format!("{size:?}, {} nodes", f.total);
+    assert_eq!(f.total, nodes, "{what}");
+    let hidden: usize = f.nodes.iter().map(|n| n.hidden).sum();
+    assert_eq!(
+        f.nodes.len() + hidden,
+        nodes,
+        "{what}: every node is shown or counted in a badge"
+    );
+    assert!(f.nodes.len() >= 10, "{what}: only {} shown", f.nodes.len());
+    for n in &f.nodes {
+        assert!(
+            f.view.expand(0.5).contains_rect(n.rect),
+            "{what}: {} {:?} outside {:?}",
+            n.label,
+            n.rect,
+            f.view
+        );
+        assert!(
+            n.label_size * ppp >= 12.0,
+            "{what}: {} is {} px",
+            n.label,
+            n.label_size * ppp
+        );
+    }
+    for (i, a) in f.nodes.iter().enumerate() {
+        for b in &f.nodes[i + 1..] {
+            assert!(
+                a.rect.intersect(b.rect).area() <= 0.0 || !a.rect.intersects(b.rect),
+                "{what}: {} overlaps {}",
+                a.label,
+                b.label
+            );
+        }
+    }
+    assert_eq!(f.minimap, None, "{what}: the tree fits, no minimap");
+}
+
+#[test]
+fn a_sixty_node_paper_tree_fits_the_app_at_1600x960_and_1280x800() {
+    let dir = std::env::temp_dir().join(format!("bt-ui-graph-sixty-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("sixty.mdsl");
+    let text = paper_tree(60);
+    let parsed = bt_builder::format::mdsl::parse(&text).expect("the generated tree parses");
+    assert_eq!(parsed.all_preorder().len(), 60);
+    std::fs::write(&path, text).unwrap();
+    for size in [[1600.0, 960.0], [1280.0, 800.0]] {
+        check_app_fit(Some(&path), size, 60);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn the_cafe_demo_fits_the_app_at_1280x800() {
+    let text = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/cafe/trees/clear_cups.mdsl"),
+    )
+    .unwrap();
+    let n = bt_builder::format::mdsl::parse(&text)
+        .unwrap()
+        .all_preorder()
+        .len();
+    check_app_fit(None, [1280.0, 800.0], n);
+}
+
+/// A tree of exactly `n` nodes (n >= 3) in the paper's shapes: a root over a sequence of per-cup
+/// fallbacks (a visual check, else a sequence of action calls with a nested fallback), then actions.
+pub fn paper_tree(n: usize) -> String {
+    let mut body = String::new();
+    let mut count = 2; // root, sequence
+    let mut k = 0;
+    while count + 9 <= n.saturating_sub(1) {
+        body.push_str(&format!(
+            "        selector {{
+            condition [VisualCheck, \"cup_{k} is in the trash can\"]
+            sequence {{
+                action [MoveTo, \"table_area\"]
+                action [PickUp, \"cup_{k}\", \"table\", \"table_area\"]
+                selector {{
+                    condition [VisualCheck, \"cup_{k} is empty\"]
+                    action [Pour, \"cup_{k}\", \"sink\", \"sink_area\"]
+                }}
+                action [ThrowAway, \"cup_{k}\", \"trash_can\", \"trash_area\"]
+            }}
+        }}
+"
+        ));
+        count += 9;
+        k += 1;
+    }
+    while count < n {
+        body.push_str("        action [GoalCheck, \"there are no cups on the table\"]\n");
+        count += 1;
+    }
+    format!("root {{\n    sequence {{\n{body}    }}\n}}\n")
+}

@@ -7,6 +7,7 @@ use egui::{Pos2, Rect, Vec2};
 use std::collections::hash_map::DefaultHasher;
 use std::collections::{HashMap, HashSet};
 use std::hash::{Hash, Hasher};
+use std::rc::Rc;
 
 /// Horizontal space between neighbouring subtrees, in canvas units (points at zoom 1).
 pub const H_GAP: f32 = 18.0;
@@ -168,36 +169,59 @@ pub fn signature(tree: &Tree) -> u64 {
     h.finish()
 }
 
-/// Space between a stacked child's left edge and its parent's left edge, in canvas units.
-pub const INDENT: f32 = 26.0;
+/// Space between a stacked child's left edge and its parent's left edge, in canvas units; also the
+/// space between two columns of stacked children (the column's connector runs in its middle).
+pub const INDENT: f32 = 18.0;
 /// Vertical space between stacked children (and between a parent and its first stacked child).
 pub const STACK_GAP: f32 = 5.0;
 /// Vertical space between a parent and its children laid side by side, in the compact layout.
 pub const ROW_GAP: f32 = 24.0;
+/// The most columns a node's stacked children wrap into.
+pub const MAX_COLUMNS: usize = 4;
 
-/// A layout chosen to fit a view: each node's rectangle in canvas coordinates, and which nodes have
-/// their children stacked (a vertical, indented list) instead of side by side.
+/// A layout chosen to fit a view: each shown node's rectangle in canvas coordinates, which nodes have
+/// their children stacked (an indented list, wrapped into columns) instead of side by side, and the
+/// edges as polylines.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Arranged {
     /// Every node's rectangle.
     pub rects: HashMap<NodeId, Rect>,
     /// Nodes whose children are stacked below them, indented.
     pub stacked: HashSet<NodeId>,
+    /// How many columns each stacked node's children wrap into (1 = one indented list).
+    pub columns: HashMap<NodeId, usize>,
+    /// One polyline per parent-child edge, in canvas coordinates: `(parent, child, points)`.
+    pub edges: Vec<(NodeId, NodeId, Vec<Pos2>)>,
 }
 
-/// Lays the tree out with the children of the `stacked` nodes in an indented column below them and
-/// every other node's children side by side below it (parent centred over them), roots side by side.
+impl Arranged {
+    /// The rectangle around every node, if there is any.
+    pub fn bounds(&self) -> Option<Rect> {
+        self.rects.values().copied().reduce(|a, b| a.union(b))
+    }
+}
+
+/// The children of `kids` split into `cols` columns in order (the first columns one longer).
+fn split_columns<T: Copy>(kids: &[T], cols: usize) -> Vec<&[T]> {
+    let cols = cols.clamp(1, kids.len().max(1));
+    let per = kids.len().div_ceil(cols).max(1);
+    kids.chunks(per).collect()
+}
+
+/// Lays the tree out with the children of the `columns` nodes stacked below them in that many indented
+/// columns and every other node's children side by side below it (parent centred over them), roots
+/// side by side.
 ///
 /// Unlike [`tidy_layout`] each subtree is a self-contained block, so the two arrangements mix freely.
 pub fn arranged_layout(
     tree: &Tree,
     size: &dyn Fn(NodeId) -> Vec2,
-    stacked: &HashSet<NodeId>,
+    columns: &HashMap<NodeId, usize>,
 ) -> HashMap<NodeId, Rect> {
     let roots = ordered_roots(tree);
     let mut blocks: HashMap<NodeId, Vec2> = HashMap::new();
     for &r in &roots {
-        block_size(tree, r, size, stacked, &mut blocks);
+        block_size(tree, r, size, columns, &mut blocks);
     }
     let mut out = HashMap::new();
     let mut left = 0.0;
@@ -210,7 +234,7 @@ pub fn arranged_layout(
             r,
             Pos2::new(left, 0.0),
             size,
-            stacked,
+            columns,
             &blocks,
             &mut out,
         );
@@ -223,7 +247,7 @@ fn block_size(
     tree: &Tree,
     id: NodeId,
     size: &dyn Fn(NodeId) -> Vec2,
-    stacked: &HashSet<NodeId>,
+    columns: &HashMap<NodeId, usize>,
     blocks: &mut HashMap<NodeId, Vec2>,
 ) -> Option<Vec2> {
     tree.get(id)?;
@@ -231,13 +255,18 @@ fn block_size(
     let kids: Vec<Vec2> = tree
         .children(id)
         .iter()
-        .filter_map(|&c| block_size(tree, c, size, stacked, blocks))
+        .filter_map(|&c| block_size(tree, c, size, columns, blocks))
         .collect();
     let b = if kids.is_empty() {
         own
-    } else if stacked.contains(&id) {
-        let w = kids.iter().map(|k| k.x).fold(0.0, f32::max) + INDENT;
-        let h: f32 = kids.iter().map(|k| k.y + STACK_GAP).sum();
+    } else if let Some(&cols) = columns.get(&id) {
+        let mut w = 0.0;
+        let mut h: f32 = 0.0;
+        let parts = split_columns(&kids, cols);
+        for col in &parts {
+            w += col.iter().map(|k| k.x).fold(0.0, f32::max) + INDENT;
+            h = h.max(col.iter().map(|k| k.y + STACK_GAP).sum());
+        }
         Vec2::new(own.x.max(w), own.y + h)
     } else {
         let w = kids.iter().map(|k| k.x).sum::<f32>() + H_GAP * (kids.len() - 1) as f32;
@@ -254,7 +283,7 @@ fn place_block(
     id: NodeId,
     at: Pos2,
     size: &dyn Fn(NodeId) -> Vec2,
-    stacked: &HashSet<NodeId>,
+    columns: &HashMap<NodeId, usize>,
     blocks: &HashMap<NodeId, Vec2>,
     out: &mut HashMap<NodeId, Rect>,
 ) -> f32 {
@@ -265,20 +294,16 @@ fn place_block(
         .iter()
         .filter_map(|&c| blocks.get(&c).map(|b| (c, *b)))
         .collect();
-    if stacked.contains(&id) && !kids.is_empty() {
+    if let (Some(&cols), false) = (columns.get(&id), kids.is_empty()) {
         out.insert(id, Rect::from_min_size(at, own));
-        let mut y = at.y + own.y + STACK_GAP;
-        for (c, b) in kids {
-            place_block(
-                tree,
-                c,
-                Pos2::new(at.x + INDENT, y),
-                size,
-                stacked,
-                blocks,
-                out,
-            );
-            y += b.y + STACK_GAP;
+        let mut x = at.x + INDENT;
+        for col in split_columns(&kids, cols) {
+            let mut y = at.y + own.y + STACK_GAP;
+            for &(c, b) in col {
+                place_block(tree, c, Pos2::new(x, y), size, columns, blocks, out);
+                y += b.y + STACK_GAP;
+            }
+            x += col.iter().map(|(_, b)| b.x).fold(0.0, f32::max) + INDENT;
         }
         return at.x + own.x / 2.0;
     }
@@ -296,7 +321,7 @@ fn place_block(
             c,
             Pos2::new(x, top),
             size,
-            stacked,
+            columns,
             blocks,
             out,
         ));
@@ -313,24 +338,115 @@ fn place_block(
     cx
 }
 
-/// Chooses which nodes to stack so the tree fits a view of `avail` points at the largest zoom.
-///
-/// For every subtree it keeps the Pareto-best block sizes (width against height) over the choices
-/// "children side by side" and "children stacked", so the choice is exact up to [`OPTION_CAP`] sizes
-/// per subtree. Of the arrangements whose fit zoom reaches `enough` (or the best one if none does)
-/// it takes the one with the fewest stacked nodes: the classic top-down tree whenever it fits.
-/// Run it when the tree or the view size changes, not every frame.
-pub fn fit_layout(
+/// The edges of a laid-out tree as polylines: straight from a parent's bottom centre to a child's top
+/// centre when the children are side by side; for stacked children, an elbow from a spine left of each
+/// column (the first column's spine starts under the parent, the others hang from a short bus).
+pub fn edge_lines(
     tree: &Tree,
-    size: &dyn Fn(NodeId) -> Vec2,
-    avail: Vec2,
-    margin: f32,
-    enough: f32,
-) -> Arranged {
-    let mut whole = vec![Choice {
-        size: Vec2::new(-ROOT_GAP, 0.0),
-        stacked: Vec::new(),
-    }];
+    rects: &HashMap<NodeId, Rect>,
+    columns: &HashMap<NodeId, usize>,
+) -> Vec<(NodeId, NodeId, Vec<Pos2>)> {
+    let mut out = Vec::new();
+    for id in tree.all_preorder() {
+        let Some(p) = rects.get(&id) else {
+            continue;
+        };
+        let kids: Vec<NodeId> = tree
+            .children(id)
+            .iter()
+            .copied()
+            .filter(|c| rects.contains_key(c))
+            .collect();
+        match columns.get(&id) {
+            Some(&cols) => {
+                let trunk = p.left() + INDENT / 2.0;
+                let bus = p.bottom() + STACK_GAP / 2.0;
+                for (j, col) in split_columns(&kids, cols).into_iter().enumerate() {
+                    let Some(first) = col.first().and_then(|c| rects.get(c)) else {
+                        continue;
+                    };
+                    let spine = first.left() - INDENT / 2.0;
+                    for c in col {
+                        let k = rects[c];
+                        let y = k.center().y;
+                        let pts = if j == 0 {
+                            vec![
+                                Pos2::new(trunk, p.bottom()),
+                                Pos2::new(trunk, y),
+                                Pos2::new(k.left(), y),
+                            ]
+                        } else {
+                            vec![
+                                Pos2::new(trunk, p.bottom()),
+                                Pos2::new(trunk, bus),
+                                Pos2::new(spine, bus),
+                                Pos2::new(spine, y),
+                                Pos2::new(k.left(), y),
+                            ]
+                        };
+                        out.push((id, *c, pts));
+                    }
+                }
+            }
+            None => {
+                for c in kids {
+                    out.push((id, c, vec![p.center_bottom(), rects[&c].center_top()]));
+                }
+            }
+        }
+    }
+    out
+}
+
+/// The stacked nodes of one arrangement, shared between arrangements (cloning is O(1)).
+#[derive(Debug)]
+enum Trail {
+    Empty,
+    Mark(NodeId, usize, Rc<Trail>),
+    Join(Rc<Trail>, Rc<Trail>),
+}
+
+impl Trail {
+    fn collect(self: &Rc<Trail>, out: &mut HashMap<NodeId, usize>) {
+        let mut stack = vec![self.clone()];
+        while let Some(t) = stack.pop() {
+            match &*t {
+                Trail::Empty => {}
+                Trail::Mark(id, c, rest) => {
+                    out.insert(*id, *c);
+                    stack.push(rest.clone());
+                }
+                Trail::Join(a, b) => {
+                    stack.push(a.clone());
+                    stack.push(b.clone());
+                }
+            }
+        }
+    }
+}
+
+/// One way to arrange a subtree: its block size and the nodes stacked in it.
+#[derive(Debug, Clone)]
+struct Choice {
+    size: Vec2,
+    /// How many nodes are stacked (ties go to fewer).
+    count: usize,
+    trail: Rc<Trail>,
+}
+
+impl Choice {
+    fn new(size: Vec2) -> Choice {
+        Choice {
+            size,
+            count: 0,
+            trail: Rc::new(Trail::Empty),
+        }
+    }
+}
+
+/// The arrangements of the whole tree (all roots side by side), Pareto-best in width and height.
+fn whole_choices(tree: &Tree, size: &dyn Fn(NodeId) -> Vec2) -> Vec<Choice> {
+    let mut whole = vec![Choice::new(Vec2::new(-ROOT_GAP, 0.0))];
     for r in ordered_roots(tree) {
         if tree.get(r).is_none() {
             continue;
@@ -340,33 +456,61 @@ pub fn fit_layout(
             Vec2::new(a.x + ROOT_GAP + b.x, a.y.max(b.y))
         });
     }
-    let score = |c: &Choice| {
-        let b = c.size.max(Vec2::ZERO) + Vec2::splat(2.0 * margin);
-        (avail.x / b.x).min(avail.y / b.y).min(enough)
-    };
+    whole
+}
+
+/// The zoom at which a block of `size` (plus `margin` around it) fits a view of `avail` points.
+fn fit_zoom(size: Vec2, avail: Vec2, margin: f32) -> f32 {
+    let b = size.max(Vec2::ZERO) + Vec2::splat(2.0 * margin);
+    (avail.x / b.x.max(1.0)).min(avail.y / b.y.max(1.0))
+}
+
+/// The largest zoom at which some arrangement of the tree fits a view of `avail` points.
+pub fn best_fit_zoom(tree: &Tree, size: &dyn Fn(NodeId) -> Vec2, avail: Vec2, margin: f32) -> f32 {
+    whole_choices(tree, size)
+        .iter()
+        .map(|c| fit_zoom(c.size, avail, margin))
+        .fold(0.0, f32::max)
+}
+
+/// Chooses which nodes to stack (and in how many columns) so the tree fits a view of `avail` points at
+/// the largest zoom.
+///
+/// For every subtree it keeps the Pareto-best block sizes (width against height) over the choices
+/// "children side by side" and "children stacked in 1 to [`MAX_COLUMNS`] columns", so the choice is
+/// exact up to [`OPTION_CAP`] sizes per subtree. Of the arrangements whose fit zoom reaches `enough`
+/// (or the best one if none does) it takes the one with the fewest stacked nodes: the classic top-down
+/// tree whenever it fits. Run it when the tree or the view size changes, not every frame.
+pub fn fit_layout(
+    tree: &Tree,
+    size: &dyn Fn(NodeId) -> Vec2,
+    avail: Vec2,
+    margin: f32,
+    enough: f32,
+) -> Arranged {
+    let whole = whole_choices(tree, size);
+    let score = |c: &Choice| fit_zoom(c.size, avail, margin).min(enough);
     let best = whole.iter().map(score).fold(f32::NEG_INFINITY, f32::max);
     let pick = whole
         .iter()
         .filter(|c| score(c) >= best - 1e-4)
-        .min_by_key(|c| c.stacked.len());
-    let stacked: HashSet<NodeId> = pick
-        .map(|c| c.stacked.iter().copied().collect())
-        .unwrap_or_default();
+        .min_by_key(|c| c.count);
+    let mut columns = HashMap::new();
+    if let Some(c) = pick {
+        c.trail.collect(&mut columns);
+    }
+    let rects = arranged_layout(tree, size, &columns);
+    let edges = edge_lines(tree, &rects, &columns);
     Arranged {
-        rects: arranged_layout(tree, size, &stacked),
-        stacked,
+        rects,
+        stacked: columns.keys().copied().collect(),
+        columns,
+        edges,
     }
 }
 
 /// How many block sizes [`fit_layout`] keeps per subtree.
 pub const OPTION_CAP: usize = 24;
-
-/// One way to arrange a subtree: its block size and the nodes stacked in it.
-#[derive(Debug, Clone)]
-struct Choice {
-    size: Vec2,
-    stacked: Vec<NodeId>,
-}
 
 /// The Pareto-best arrangements of the subtree of `id` (narrowest first).
 fn choices(tree: &Tree, id: NodeId, size: &dyn Fn(NodeId) -> Vec2) -> Vec<Choice> {
@@ -378,41 +522,50 @@ fn choices(tree: &Tree, id: NodeId, size: &dyn Fn(NodeId) -> Vec2) -> Vec<Choice
         .map(|&c| choices(tree, c, size))
         .collect();
     if kids.is_empty() {
-        return vec![Choice {
-            size: own,
-            stacked: Vec::new(),
-        }];
+        return vec![Choice::new(own)];
     }
-    let mut across = vec![Choice {
-        size: Vec2::new(-H_GAP, 0.0),
-        stacked: Vec::new(),
-    }];
-    let mut column = vec![Choice {
-        size: Vec2::ZERO,
-        stacked: Vec::new(),
-    }];
+    let mut across = vec![Choice::new(Vec2::new(-H_GAP, 0.0))];
     for k in &kids {
         across = combine(&across, k, |a, b| {
             Vec2::new(a.x + H_GAP + b.x, a.y.max(b.y))
-        });
-        column = combine(&column, k, |a, b| {
-            Vec2::new(a.x.max(b.x), a.y + STACK_GAP + b.y)
         });
     }
     let mut all: Vec<Choice> = across
         .into_iter()
         .map(|c| Choice {
             size: Vec2::new(own.x.max(c.size.x), own.y + ROW_GAP + c.size.y),
-            stacked: c.stacked,
+            ..c
         })
         .collect();
-    all.extend(column.into_iter().map(|mut c| {
-        c.stacked.push(id);
-        Choice {
-            size: Vec2::new(own.x.max(INDENT + c.size.x), own.y + c.size.y),
-            stacked: c.stacked,
+    let mut seen = HashSet::new();
+    for cols in 1..=MAX_COLUMNS.min(kids.len()) {
+        let parts = split_columns(&kids.iter().collect::<Vec<_>>(), cols)
+            .into_iter()
+            .map(|p| p.to_vec())
+            .collect::<Vec<_>>();
+        // Two column counts that split the children the same way are one arrangement.
+        if !seen.insert(parts.len()) {
+            continue;
         }
-    }));
+        let mut row = vec![Choice::new(Vec2::ZERO)];
+        for part in &parts {
+            let mut column = vec![Choice::new(Vec2::ZERO)];
+            for k in part {
+                column = combine(&column, k, |a, b| {
+                    Vec2::new(a.x.max(b.x), a.y + STACK_GAP + b.y)
+                });
+            }
+            row = combine(&row, &column, |a, b| {
+                Vec2::new(a.x + INDENT + b.x, a.y.max(b.y))
+            });
+        }
+        let n = parts.len();
+        all.extend(row.into_iter().map(|c| Choice {
+            size: Vec2::new(own.x.max(c.size.x), own.y + c.size.y),
+            count: c.count + 1,
+            trail: Rc::new(Trail::Mark(id, n, c.trail)),
+        }));
+    }
     pareto(all)
 }
 
@@ -421,11 +574,15 @@ fn combine(a: &[Choice], b: &[Choice], join: impl Fn(Vec2, Vec2) -> Vec2) -> Vec
     let mut out = Vec::with_capacity(a.len() * b.len());
     for x in a {
         for y in b {
-            let mut stacked = x.stacked.clone();
-            stacked.extend_from_slice(&y.stacked);
+            let trail = match (&*x.trail, &*y.trail) {
+                (Trail::Empty, _) => y.trail.clone(),
+                (_, Trail::Empty) => x.trail.clone(),
+                _ => Rc::new(Trail::Join(x.trail.clone(), y.trail.clone())),
+            };
             out.push(Choice {
                 size: join(x.size, y.size),
-                stacked,
+                count: x.count + y.count,
+                trail,
             });
         }
     }
@@ -440,8 +597,18 @@ fn pareto(mut all: Vec<Choice>) -> Vec<Choice> {
             .x
             .total_cmp(&q.size.x)
             .then(p.size.y.total_cmp(&q.size.y))
-            .then(p.stacked.len().cmp(&q.stacked.len()))
+            .then(p.count.cmp(&q.count))
     });
+    // The arrangement with the fewest stacked nodes (the classic tree) stays even when another one is
+    // both narrower and shorter, so the classic tree can be chosen whenever it fits.
+    let fewest = all
+        .iter()
+        .min_by(|p, q| {
+            p.count
+                .cmp(&q.count)
+                .then((p.size.x * p.size.y).total_cmp(&(q.size.x * q.size.y)))
+        })
+        .cloned();
     let mut front: Vec<Choice> = Vec::new();
     for c in all {
         if front.last().is_none_or(|l| c.size.y < l.size.y - 1e-3) {
@@ -455,5 +622,88 @@ fn pareto(mut all: Vec<Choice>) -> Vec<Choice> {
             .collect();
         front = keep.into_iter().map(|i| front[i].clone()).collect();
     }
+    if let Some(f) = fewest {
+        if front.iter().all(|c| c.count > f.count) {
+            let at = front.partition_point(|c| c.size.x < f.size.x);
+            front.insert(at, f);
+        }
+    }
     front
 }
+
+/// The tree as shown with the nodes in `collapsed` folded: a copy whose collapsed nodes have no
+/// children (the hidden nodes stay in the arena, unreachable from the roots).
+pub fn shown_tree(tree: &Tree, collapsed: &HashSet<NodeId>) -> Tree {
+    let mut t = tree.clone();
+    for &id in collapsed {
+        if let Some(n) = t.get_mut(id) {
+            n.children.clear();
+        }
+    }
+    t
+}
+
+/// Which nodes to fold so the tree fits a view of `avail` points at zoom `legible` or more.
+///
+/// Starts from `collapsed` (the user's folds, always kept) and never folds a root or a node in
+/// `open` (the user unfolded it). If the tree does not fit, it folds every branch at the deepest
+/// level that has branches, then the level above as well, and so on, until it fits; then it unfolds
+/// the nodes of the last level folded again one at a time, in tree order, keeping each that still
+/// fits. `size(id, folded)` is a node's box open or folded. Returns the nodes to fold (a superset of
+/// `collapsed`); when nothing fits, every foldable node is folded.
+pub fn auto_collapse(
+    tree: &Tree,
+    size: &dyn Fn(NodeId, bool) -> Vec2,
+    avail: Vec2,
+    margin: f32,
+    legible: f32,
+    collapsed: &HashSet<NodeId>,
+    open: &HashSet<NodeId>,
+) -> HashSet<NodeId> {
+    let fits = |c: &HashSet<NodeId>| {
+        let shown = shown_tree(tree, c);
+        let sz = |id: NodeId| size(id, c.contains(&id));
+        best_fit_zoom(&shown, &sz, avail, margin) >= legible - 1e-4
+    };
+    if fits(collapsed) {
+        return collapsed.clone();
+    }
+    // Foldable branches by depth (roots are depth 0 and never folded).
+    let mut levels: Vec<Vec<NodeId>> = Vec::new();
+    for r in ordered_roots(tree) {
+        let mut stack = vec![(r, 0usize)];
+        while let Some((n, d)) = stack.pop() {
+            if tree.get(n).is_none() || collapsed.contains(&n) {
+                continue;
+            }
+            let kids = tree.children(n);
+            if d > 0 && !kids.is_empty() && !open.contains(&n) {
+                if levels.len() <= d {
+                    levels.resize(d + 1, Vec::new());
+                }
+                levels[d].push(n);
+            }
+            for &c in kids.iter().rev() {
+                stack.push((c, d + 1));
+            }
+        }
+    }
+    let mut folded = collapsed.clone();
+    for d in (1..levels.len()).rev() {
+        folded.extend(levels[d].iter().copied());
+        if fits(&folded) {
+            // Unfold this level's nodes again where there is room, first ones first.
+            for &n in levels[d].iter().take(AUTO_TRIES) {
+                folded.remove(&n);
+                if !fits(&folded) {
+                    folded.insert(n);
+                }
+            }
+            return folded;
+        }
+    }
+    folded
+}
+
+/// How many nodes [`auto_collapse`] tries to unfold again after the level that made the tree fit.
+pub const AUTO_TRIES: usize = 32;

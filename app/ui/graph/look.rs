@@ -3,6 +3,7 @@
 use crate::exec::State;
 use crate::tree::{Attributes, Call, Family, Node, NodeId, NodeKind};
 use egui::epaint::{CircleShape, RectShape, TextShape};
+use egui::text::{LayoutJob, TextFormat, TextWrapping};
 use egui::{Color32, Context, FontId, Galley, Pos2, Rect, Shape, Stroke, StrokeKind, Vec2};
 use std::sync::Arc;
 
@@ -31,14 +32,24 @@ const DROP: Color32 = Color32::from_rgb(80, 170, 255);
 const CHANGED: Color32 = Color32::from_rgb(220, 20, 20);
 const BREAKPOINT: Color32 = Color32::from_rgb(200, 20, 30);
 const WARNING: Color32 = Color32::from_rgb(255, 152, 0);
+/// Outline of a node that matches the search.
+pub const MATCH: Color32 = Color32::from_rgb(170, 40, 200);
+const BADGE: Color32 = Color32::from_rgb(55, 65, 90);
 
 /// Font size of a node's first line at zoom 1, in points.
 pub(super) const TITLE_SIZE: f32 = 14.0;
 const DETAIL_SIZE: f32 = 11.5;
 const ATTR_SIZE: f32 = 10.5;
-const PAD: Vec2 = Vec2::new(9.0, 4.0);
+const BADGE_SIZE: f32 = 10.5;
+const PAD: Vec2 = Vec2::new(7.0, 3.0);
 const LINE_GAP: f32 = 2.0;
-const MIN_WIDTH: f32 = 56.0;
+/// Space between the call name and its arguments on the first line.
+const WORD_GAP: f32 = 6.0;
+const MIN_WIDTH: f32 = 40.0;
+/// The widest a node's box gets at zoom 1; longer text is elided with "…" (the full text shows on hover).
+pub const MAX_WIDTH: f32 = 180.0;
+/// Room for the collapse toggle at the left of a node that has children.
+const TOGGLE_W: f32 = 12.0;
 
 /// The family of outline a node is drawn with.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -47,7 +58,7 @@ pub enum Outline {
     Root,
     /// Composites and decorators: rounded box with the keyword (and count).
     Branch,
-    /// Actions: square-cornered box, call name bold, arguments below.
+    /// Actions: square-cornered box, call name bold, arguments after it.
     Action,
     /// Conditions: a pill.
     Condition,
@@ -55,21 +66,23 @@ pub enum Outline {
     Leaf,
 }
 
-/// Everything needed to draw one node; kept as the payload of its egui_graphs node.
+/// Everything needed to draw one node.
 #[derive(Debug, Clone)]
 pub struct Look {
     /// The tree node drawn.
     pub id: NodeId,
     /// Which outline to draw.
     pub outline: Outline,
-    /// First line: keyword and count, or the call name.
+    /// The label: keyword and count, or the call name.
     pub title: String,
-    /// Second line: call arguments, if any.
+    /// The call arguments, if any, drawn after the title on the same line.
     pub detail: Option<String>,
-    /// Last line: guards and callbacks, if any.
+    /// Second line: guards and callbacks, if any.
     pub attrs: Option<String>,
     /// Size in canvas units (points at zoom 1).
     pub size: Vec2,
+    /// Whether the text is longer than the box (elided with "…").
+    pub elided: bool,
     /// Fill colour (from the live state).
     pub fill: Color32,
     /// Changed since the last version: red dashed outline.
@@ -82,6 +95,16 @@ pub struct Look {
     pub selected: bool,
     /// Would receive the node being dragged.
     pub drop_target: bool,
+    /// Has children: draws the collapse toggle.
+    pub branch: bool,
+    /// Its subtree is folded: the toggle points right and a badge counts the hidden nodes.
+    pub collapsed: bool,
+    /// How many nodes its subtree has below it (shown in the badge when collapsed).
+    pub hidden: usize,
+    /// Matches the search: outlined.
+    pub matched: bool,
+    /// The search's current match: outlined heavier.
+    pub current: bool,
 }
 
 fn call_text(c: &Call) -> String {
@@ -109,6 +132,31 @@ fn attrs_text(a: &Attributes) -> Option<String> {
     (!parts.is_empty()).then(|| parts.join("  "))
 }
 
+/// One line of text, elided with "…" to `max_width` points when longer.
+fn line(
+    f: &mut egui::epaint::text::FontsView<'_>,
+    text: &str,
+    font: FontId,
+    color: Color32,
+    max_width: f32,
+) -> Arc<Galley> {
+    let mut job = LayoutJob::single_section(text.to_string(), TextFormat::simple(font, color));
+    job.wrap = TextWrapping {
+        max_width: max_width.max(1.0),
+        max_rows: 1,
+        break_anywhere: true,
+        overflow_character: Some('…'),
+    };
+    f.layout_job(job)
+}
+
+/// The galleys of one node at some zoom: the first line's title and arguments, then the attributes.
+struct Lines {
+    title: Arc<Galley>,
+    detail: Option<Arc<Galley>>,
+    attrs: Option<Arc<Galley>>,
+}
+
 impl Look {
     /// The look of `node` without live data (idle fill, no marks); `size` is left zero for [`Look::measure`].
     pub fn of(id: NodeId, node: &Node) -> Look {
@@ -130,59 +178,143 @@ impl Look {
             detail,
             attrs: attrs_text(&node.attrs),
             size: Vec2::ZERO,
+            elided: false,
             fill: IDLE,
             changed: false,
             breakpoint: false,
             finding: false,
             selected: false,
             drop_target: false,
+            branch: !node.children.is_empty(),
+            collapsed: false,
+            hidden: 0,
+            matched: false,
+            current: false,
         }
     }
 
-    /// Sets `size` from the text measured with the context's fonts at zoom 1.
-    pub fn measure(&mut self, ctx: &Context) {
-        let g = self.galleys(ctx, 1.0);
-        let mut w: f32 = 0.0;
-        let mut h = 0.0;
-        for (i, gal) in g.iter().enumerate() {
-            w = w.max(gal.size().x);
-            h += gal.size().y + if i > 0 { LINE_GAP } else { 0.0 };
+    /// The whole text of the node, unelided: what the hover tooltip shows.
+    pub fn full_text(&self) -> String {
+        let mut s = self.title.clone();
+        if let Some(d) = &self.detail {
+            s.push(' ');
+            s.push_str(d);
         }
-        let mut size = Vec2::new(w, h) + PAD * 2.0;
+        if let Some(a) = &self.attrs {
+            s.push('\n');
+            s.push_str(a);
+        }
+        s
+    }
+
+    /// The text the search looks in, lower-cased: keyword, label, name, arguments and attributes.
+    pub fn search_text(&self, node: &Node) -> String {
+        format!(
+            "{} {} {} {}",
+            node.kind.keyword(),
+            self.title,
+            self.detail.as_deref().unwrap_or(""),
+            self.attrs.as_deref().unwrap_or("")
+        )
+        .to_lowercase()
+    }
+
+    fn badge_text(&self) -> Option<String> {
+        (self.collapsed && self.hidden > 0).then(|| format!("+{}", self.hidden))
+    }
+
+    /// Left and right padding inside the box, in canvas units: room for the toggle and the badge.
+    fn pads(&self, ctx: &Context) -> (f32, f32) {
+        let left = PAD.x + if self.branch { TOGGLE_W } else { 0.0 };
+        let badge = self.badge_text().map_or(0.0, |b| {
+            let g = ctx.fonts_mut(|f| {
+                f.layout_no_wrap(b, FontId::proportional(BADGE_SIZE), Color32::WHITE)
+            });
+            g.size().x + 10.0
+        });
+        let mut right = PAD.x + badge;
         if self.outline == Outline::Condition {
-            size.x += size.y * 0.5; // room for the rounded ends
+            right += 6.0;
+        }
+        (left, right)
+    }
+
+    /// Sets `size` (and `elided`) from the text measured with the context's fonts at zoom 1; a box is
+    /// never wider than [`MAX_WIDTH`].
+    pub fn measure(&mut self, ctx: &Context) {
+        let (left, right) = self.pads(ctx);
+        let natural = self.lines(ctx, 1.0, f32::INFINITY);
+        let mut content = natural.title.size().x;
+        let mut line_h = natural.title.size().y;
+        if let Some(d) = &natural.detail {
+            content += WORD_GAP + d.size().x;
+            line_h = line_h.max(d.size().y);
+        }
+        let mut h = line_h;
+        if let Some(a) = &natural.attrs {
+            content = content.max(a.size().x);
+            h += LINE_GAP + a.size().y;
+        }
+        let mut extra = Vec2::new(left + right, PAD.y * 2.0);
+        if self.outline == Outline::Condition {
+            extra.x += 6.0; // the rounded ends, both sides
         }
         if self.outline == Outline::Root {
-            size += Vec2::splat(4.0);
+            extra += Vec2::splat(4.0);
         }
-        size.x = size.x.max(MIN_WIDTH);
-        self.size = Vec2::new(size.x.ceil(), size.y.ceil());
+        let natural_w = content + extra.x;
+        self.elided = natural_w > MAX_WIDTH;
+        let w = natural_w.clamp(MIN_WIDTH, MAX_WIDTH);
+        self.size = Vec2::new(w.ceil(), (h + extra.y).ceil());
     }
 
-    fn galleys(&self, ctx: &Context, zoom: f32) -> Vec<Arc<Galley>> {
+    /// The lines laid out at `zoom`, elided to `text_w` points of the first line (`INFINITY`: natural).
+    fn lines(&self, ctx: &Context, zoom: f32, text_w: f32) -> Lines {
         let z = |s: f32| (s * zoom).max(1.0);
         ctx.fonts_mut(|f| {
-            let mut out = vec![f.layout_no_wrap(
-                self.title.clone(),
+            let title = line(
+                f,
+                &self.title,
                 FontId::proportional(z(TITLE_SIZE)),
                 TEXT,
-            )];
-            if let Some(d) = &self.detail {
-                out.push(f.layout_no_wrap(d.clone(), FontId::monospace(z(DETAIL_SIZE)), TEXT));
-            }
-            if let Some(a) = &self.attrs {
-                out.push(f.layout_no_wrap(
-                    a.clone(),
+                text_w,
+            );
+            let rest = text_w - title.size().x - WORD_GAP * zoom;
+            let detail = self
+                .detail
+                .as_ref()
+                .filter(|_| rest > 12.0 * zoom)
+                .map(|d| line(f, d, FontId::monospace(z(DETAIL_SIZE)), TEXT, rest));
+            let attrs = self.attrs.as_ref().map(|a| {
+                line(
+                    f,
+                    a,
                     FontId::proportional(z(ATTR_SIZE)),
                     Color32::from_gray(60),
-                ));
+                    text_w,
+                )
+            });
+            Lines {
+                title,
+                detail,
+                attrs,
             }
-            out
         })
     }
 
     fn bold_title(&self) -> bool {
         matches!(self.outline, Outline::Root | Outline::Action)
+    }
+
+    /// Where the collapse toggle of a node drawn in `rect` (screen) at `zoom` is: its left strip.
+    pub fn toggle_rect(rect: Rect, zoom: f32) -> Rect {
+        Rect::from_min_max(
+            rect.min,
+            Pos2::new(
+                (rect.left() + (PAD.x + TOGGLE_W) * zoom).min(rect.right()),
+                rect.bottom(),
+            ),
+        )
     }
 
     /// The shapes that draw this node into `rect` (screen coordinates) at `zoom`.
@@ -212,6 +344,18 @@ impl Look {
                 .into(),
             );
         }
+        if self.matched {
+            let w = if self.current { 3.5 } else { 2.0 };
+            out.push(
+                RectShape::stroke(
+                    rect.expand(4.0 * zoom),
+                    radius + 4.0 * zoom,
+                    Stroke::new(w * zoom.max(0.5), MATCH),
+                    StrokeKind::Outside,
+                )
+                .into(),
+            );
+        }
         if self.changed {
             let r = rect.expand(5.0 * zoom);
             let path = [
@@ -227,6 +371,19 @@ impl Look {
                 6.0 * zoom,
                 4.0 * zoom,
             ));
+        }
+        if self.collapsed {
+            // A second box peeking out below: the folded subtree.
+            out.push(
+                RectShape::new(
+                    rect.translate(Vec2::new(3.0, 3.0) * zoom),
+                    radius,
+                    self.fill.gamma_multiply(0.8),
+                    border,
+                    StrokeKind::Inside,
+                )
+                .into(),
+            );
         }
         out.push(RectShape::new(rect, radius, self.fill, border, StrokeKind::Inside).into());
         if self.outline == Outline::Root {
@@ -252,23 +409,109 @@ impl Look {
             );
         }
 
-        // Text lines, centred.
-        let galleys = self.galleys(ctx, zoom);
-        let total: f32 = galleys.iter().map(|g| g.size().y).sum::<f32>()
-            + LINE_GAP * zoom * galleys.len().saturating_sub(1) as f32;
+        // Text: the first line (title, then arguments) and the attributes, centred in the room left
+        // between the toggle and the badge.
+        let (left, right) = self.pads(ctx);
+        let mut extra = 0.0;
+        if self.outline == Outline::Condition {
+            extra += 3.0;
+        }
+        if self.outline == Outline::Root {
+            extra += 2.0;
+        }
+        let inner = Rect::from_min_max(
+            Pos2::new(rect.left() + (left + extra) * zoom, rect.top()),
+            Pos2::new(rect.right() - (right + extra) * zoom, rect.bottom()),
+        );
+        let lines = self.lines(ctx, zoom, inner.width());
+        let line_h = lines
+            .title
+            .size()
+            .y
+            .max(lines.detail.as_ref().map_or(0.0, |d| d.size().y));
+        let total = line_h
+            + lines
+                .attrs
+                .as_ref()
+                .map_or(0.0, |a| a.size().y + LINE_GAP * zoom);
         let ppp = ctx.pixels_per_point();
         let snap = |v: f32| (v * ppp).round() / ppp;
-        let mut y = rect.center().y - total / 2.0;
-        for (i, g) in galleys.into_iter().enumerate() {
-            let pos = Pos2::new(snap(rect.center().x - g.size().x / 2.0), snap(y));
-            y += g.size().y + LINE_GAP * zoom;
-            if i == 0 && self.bold_title() {
-                // The default fonts have no bold face: draw the title twice, a whole pixel apart
-                // (both copies start on the pixel grid, so rounding cannot merge them).
-                let dx = (0.7 * zoom * ppp).round().max(1.0) / ppp;
-                out.push(TextShape::new(pos + Vec2::new(dx, 0.0), g.clone(), TEXT).into());
-            }
-            out.push(TextShape::new(pos, g, TEXT).into());
+        let top = rect.center().y - total / 2.0;
+        let first_w = lines.title.size().x
+            + lines
+                .detail
+                .as_ref()
+                .map_or(0.0, |d| WORD_GAP * zoom + d.size().x);
+        let mut x = inner.center().x - first_w / 2.0;
+        let title_pos = Pos2::new(snap(x), snap(top + (line_h - lines.title.size().y) / 2.0));
+        if self.bold_title() {
+            // The default fonts have no bold face: draw the title twice, a whole pixel apart
+            // (both copies start on the pixel grid, so rounding cannot merge them).
+            let dx = (0.7 * zoom * ppp).round().max(1.0) / ppp;
+            out.push(
+                TextShape::new(title_pos + Vec2::new(dx, 0.0), lines.title.clone(), TEXT).into(),
+            );
+        }
+        x += lines.title.size().x + WORD_GAP * zoom;
+        out.push(TextShape::new(title_pos, lines.title, TEXT).into());
+        if let Some(d) = lines.detail {
+            let p = Pos2::new(snap(x), snap(top + (line_h - d.size().y) / 2.0));
+            out.push(TextShape::new(p, d, TEXT).into());
+        }
+        if let Some(a) = lines.attrs {
+            let p = Pos2::new(
+                snap(inner.center().x - a.size().x / 2.0),
+                snap(top + line_h + LINE_GAP * zoom),
+            );
+            out.push(TextShape::new(p, a, TEXT).into());
+        }
+
+        if self.branch {
+            // The toggle: ▾ open, ▸ folded.
+            let t = Self::toggle_rect(rect, zoom);
+            let c = Pos2::new(
+                t.left() + (PAD.x + TOGGLE_W * 0.45) * zoom,
+                rect.top() + (PAD.y + line_h / zoom / 2.0) * zoom,
+            );
+            let s = 4.0 * zoom;
+            let pts = if self.collapsed {
+                vec![
+                    c + Vec2::new(-s * 0.6, -s),
+                    c + Vec2::new(s * 0.9, 0.0),
+                    c + Vec2::new(-s * 0.6, s),
+                ]
+            } else {
+                vec![
+                    c + Vec2::new(-s, -s * 0.6),
+                    c + Vec2::new(s, -s * 0.6),
+                    c + Vec2::new(0.0, s * 0.9),
+                ]
+            };
+            out.push(Shape::convex_polygon(
+                pts,
+                Color32::from_gray(50),
+                Stroke::NONE,
+            ));
+        }
+        if let Some(b) = self.badge_text() {
+            let g = ctx.fonts_mut(|f| {
+                f.layout_no_wrap(
+                    b,
+                    FontId::proportional((BADGE_SIZE * zoom).max(1.0)),
+                    Color32::WHITE,
+                )
+            });
+            let h = g.size().y + 2.0 * zoom;
+            let w = g.size().x + 8.0 * zoom;
+            let r = Rect::from_min_size(
+                Pos2::new(
+                    rect.right() - (PAD.x + extra - 2.0) * zoom - w,
+                    rect.top() + (PAD.y + line_h / zoom / 2.0) * zoom - h / 2.0,
+                ),
+                Vec2::new(w, h),
+            );
+            out.push(RectShape::filled(r, h / 2.0, BADGE).into());
+            out.push(TextShape::new(r.center() - g.size() / 2.0, g, Color32::WHITE).into());
         }
 
         if self.breakpoint {
@@ -313,49 +556,6 @@ fn args_text(c: &Call) -> Option<String> {
         None
     } else {
         let args: Vec<String> = c.args.iter().map(|a| a.to_string()).collect();
-        Some(wrap_words(&args.join(", "), DETAIL_LINE))
-    }
-}
-
-/// Longest line of call arguments, in characters (the font is monospaced), before it wraps.
-const DETAIL_LINE: usize = 48;
-
-/// Breaks `text` into lines of at most `max` characters at spaces (a longer word keeps its own line),
-/// so long arguments make a taller box instead of a very wide one.
-fn wrap_words(text: &str, max: usize) -> String {
-    let mut out = String::new();
-    let mut line = 0usize;
-    for word in text.split(' ') {
-        let n = word.chars().count();
-        if line > 0 && line + 1 + n > max {
-            out.push('\n');
-            line = 0;
-        } else if line > 0 {
-            out.push(' ');
-            line += 1;
-        }
-        out.push_str(word);
-        line += n;
-    }
-    out
-}
-
-#[cfg(test)]
-mod tests {
-    use super::wrap_words;
-
-    #[test]
-    fn long_arguments_wrap_at_spaces() {
-        let w = wrap_words("\"there are no cups on the table\", \"table_area\"", 30);
-        assert!(w.lines().all(|l| l.chars().count() <= 30), "{w}");
-        assert_eq!(
-            w.replace('\n', " "),
-            "\"there are no cups on the table\", \"table_area\""
-        );
-        assert_eq!(wrap_words("a, b", 30), "a, b");
-        assert_eq!(
-            wrap_words("averyveryverylongword x", 5),
-            "averyveryverylongword\nx"
-        );
+        Some(args.join(", "))
     }
 }
