@@ -179,10 +179,15 @@ fn a_sixty_node_tree_keeps_legible_labels_without_overlap() {
     let v = layout_of("sixty", &[&tree]);
     let _ = std::fs::remove_dir_all(&dir);
     let (graph, nodes) = check_common(&v);
-    assert_eq!(nodes.len(), 60, "every node is reported");
-    // Too many to fit at a legible size: the view starts at the root, top left, inside the panel.
-    let root = nodes.iter().find(|n| n.0 == "root").expect("a root");
-    assert!(inside(root.1, graph), "the root {:?} is in view", root.1);
+    // Deep subtrees are folded until the tree fits at a legible size: every node shown is in the panel.
+    assert!(
+        (10..=60).contains(&nodes.len()),
+        "{} nodes shown",
+        nodes.len()
+    );
+    for (label, r) in &nodes {
+        assert!(inside(*r, graph), "{label} {r:?} is outside {graph:?}");
+    }
 }
 
 /// The graph editor alone in a kittest window, on the shipped cafe tree.
@@ -295,6 +300,9 @@ fn the_view_follows_the_running_node_out_of_sight() {
             },
         );
     h.run_steps(4);
+    // Unfolded (the first frame folds deep subtrees to fit), the tree is bigger than the view.
+    h.state_mut().editor.expand_all();
+    h.run_steps(3);
     let view = h.state().editor.view_rect().unwrap();
     let before = h.state().editor.node_rect(last).unwrap();
     assert!(

@@ -645,12 +645,13 @@ pub fn shown_tree(tree: &Tree, collapsed: &HashSet<NodeId>) -> Tree {
 
 /// Which nodes to fold so the tree fits a view of `avail` points at zoom `legible` or more.
 ///
-/// Starts from `collapsed` (the user's folds, always kept) and never folds a root or a node in
-/// `open` (the user unfolded it). If the tree does not fit, it folds every branch at the deepest
-/// level that has branches, then the level above as well, and so on, until it fits; then it unfolds
-/// the nodes of the last level folded again one at a time, in tree order, keeping each that still
-/// fits. `size(id, folded)` is a node's box open or folded. Returns the nodes to fold (a superset of
-/// `collapsed`); when nothing fits, every foldable node is folded.
+/// Starts from `collapsed` (the user's folds, always kept) and never folds a root, a root's own
+/// children ([`MIN_AUTO_DEPTH`]) or a node in `open` (the user unfolded it). If the tree does not fit,
+/// it folds every branch at the deepest level that has branches, then the level above as well, and so
+/// on, until it fits; then it unfolds the nodes of the last level folded again one at a time, in tree
+/// order (at most [`AUTO_TRIES`]), keeping each that still fits. `size(id, folded)` is a node's box
+/// open or folded. Returns the nodes to fold (a superset of `collapsed`); when nothing fits, every
+/// foldable node is folded (and the view shows the tree from its top left, with the minimap).
 pub fn auto_collapse(
     tree: &Tree,
     size: &dyn Fn(NodeId, bool) -> Vec2,
@@ -689,7 +690,8 @@ pub fn auto_collapse(
         }
     }
     let mut folded = collapsed.clone();
-    for d in (1..levels.len()).rev() {
+    // The roots' own children stay open: folding them would leave a root and one badge.
+    for d in (MIN_AUTO_DEPTH..levels.len()).rev() {
         folded.extend(levels[d].iter().copied());
         if fits(&folded) {
             // Unfold this level's nodes again where there is room, first ones first.
@@ -704,6 +706,9 @@ pub fn auto_collapse(
     }
     folded
 }
+
+/// The shallowest depth [`auto_collapse`] folds (roots are depth 0): a root's own children stay open.
+pub const MIN_AUTO_DEPTH: usize = 2;
 
 /// How many nodes [`auto_collapse`] tries to unfold again after the level that made the tree fit.
 pub const AUTO_TRIES: usize = 32;

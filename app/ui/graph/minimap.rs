@@ -32,17 +32,17 @@ impl Mini {
         }
     }
 
-    fn inner(&self) -> Rect {
+    fn inner(self) -> Rect {
         self.rect.shrink(3.0)
     }
 
     /// A canvas point in the minimap.
-    pub fn to_mini(&self, p: Pos2) -> Pos2 {
+    pub fn to_mini(self, p: Pos2) -> Pos2 {
         self.inner().min + (p - self.bounds.min) * self.scale
     }
 
     /// The canvas point under a minimap point.
-    pub fn to_canvas(&self, p: Pos2) -> Pos2 {
+    pub fn to_canvas(self, p: Pos2) -> Pos2 {
         self.bounds.min + (p - self.inner().min) / self.scale
     }
 
