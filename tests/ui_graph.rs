@@ -788,6 +788,13 @@ fn ctrl_f_highlights_matches_and_enter_jumps_to_them() {
     h.run_steps(3);
     assert!(!h.state().editor.search_open(), "Escape closes the bar");
     assert!(h.query_by_label("3 of 6").is_none());
+    assert!(h.state().editor.search_matches().0.is_empty());
+
+    // Ctrl+F again: the query is kept and matches again.
+    h.key_press_modifiers(Modifiers::COMMAND, egui::Key::F);
+    h.run_steps(3);
+    assert_eq!(h.state().editor.search_matches().0, &pours[..]);
+    assert!(h.query_by_label("0 of 6").is_some());
 }
 
 #[test]

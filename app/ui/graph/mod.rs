@@ -591,8 +591,7 @@ impl GraphEditor {
         self.search.update(self.rev, &self.haystack);
         match ask {
             Some(search::Ask::Close) => {
-                self.search.open = false;
-                self.search.focus = false;
+                self.search.close();
                 ui.ctx().memory_mut(|m| m.surrender_focus(field));
             }
             Some(a) => {
@@ -615,10 +614,6 @@ impl GraphEditor {
         let ppp = ui.ctx().pixels_per_point();
         let active = ui.rect_contains_pointer(rect) || resp.has_focus();
         self.search_input(ui, tree, rect, active, &mut actions);
-        if !self.search.open {
-            self.search.matches.clear();
-            self.search.current = None;
-        }
 
         // On load, on a structural change, on a fold and when the view is resized: lay out for the
         // view's size; on load, on resize and on "Fit to view" also refold to fit and refit the view.

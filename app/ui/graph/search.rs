@@ -55,6 +55,15 @@ impl Search {
         self.computed = Some(key);
     }
 
+    /// Closes the bar: no matches, no current match (the query stays for the next Ctrl+F).
+    pub fn close(&mut self) {
+        self.open = false;
+        self.focus = false;
+        self.matches.clear();
+        self.current = None;
+        self.computed = None;
+    }
+
     /// Moves to the next (or previous) match, wrapping around; returns the node to jump to.
     pub fn step(&mut self, forward: bool) -> Option<NodeId> {
         let n = self.matches.len();
