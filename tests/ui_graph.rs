@@ -864,6 +864,11 @@ fn check_app_fit(tree: Option<&std::path::Path>, size: [f32; 2], nodes: usize) {
         "{what}: every node is shown or counted in a badge"
     );
     assert!(f.nodes.len() >= 10, "{what}: only {} shown", f.nodes.len());
+    eprintln!(
+        "{what}: {} shown in a {:?} canvas",
+        f.nodes.len(),
+        f.view.size()
+    );
     for n in &f.nodes {
         assert!(
             f.view.expand(0.5).contains_rect(n.rect),
