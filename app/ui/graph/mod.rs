@@ -356,7 +356,8 @@ impl GraphEditor {
         self.view_rect
     }
 
-    /// The minimap on screen, when the last frame showed one (the tree is bigger than the view).
+    /// The minimap on screen, when the last frame showed one (the tree is bigger than the view, and
+    /// the view is at least 160x100 points).
     pub fn minimap_rect(&self) -> Option<Rect> {
         self.minimap
     }
@@ -785,7 +786,8 @@ impl GraphEditor {
         // The minimap, when the tree does not fit the view.
         self.minimap = None;
         let mut mini_resp = None;
-        if let Some(b) = self.bounds {
+        let roomy = rect.width() >= 160.0 && rect.height() >= 100.0;
+        if let Some(b) = self.bounds.filter(|_| roomy) {
             if !rect.expand(1.0).contains_rect(t.rect_to_screen(b)) {
                 let mini = minimap::Mini::new(rect, b.expand(FIT_MARGIN));
                 let nodes = self.shown.iter().filter_map(|id| {
@@ -933,7 +935,9 @@ impl GraphEditor {
                         ui.label(text);
                     }
                     if folded {
-                        ui.weak(format!("{hidden} nodes folded: click ▸ to expand"));
+                        ui.weak(format!(
+                            "{hidden} nodes folded: the arrow at its left expands them"
+                        ));
                     }
                     if let Some(f) = finding {
                         ui.label(f);
