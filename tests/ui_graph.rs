@@ -5,8 +5,8 @@
 use bt_builder::exec::State;
 use bt_builder::tree::{Arg, Call, Count, Editor, Node, NodeId, NodeKind, Tree};
 use bt_builder::ui::graph::{
-    drop_target, state_color, tidy_layout, GraphAction, GraphEditor, GraphInput, FAILED, IDLE,
-    RUNNING, SUCCEEDED,
+    auto_collapse, best_fit_zoom, drop_target, fit_layout, shown_tree, state_color, tidy_layout,
+    GraphAction, GraphEditor, GraphInput, FAILED, IDLE, RUNNING, SUCCEEDED,
 };
 use egui::{Event, Modifiers, PointerButton, Pos2, Rect, Vec2};
 use egui_kittest::kittest::Queryable;
@@ -955,4 +955,101 @@ pub fn paper_tree(n: usize) -> String {
         count += 1;
     }
     format!("root {{\n    sequence {{\n{body}    }}\n}}\n")
+}
+
+#[test]
+fn the_compact_layout_never_overlaps_and_keeps_parents_above_children() {
+    let tree = bt_builder::format::mdsl::parse(&paper_tree(200)).unwrap();
+    let size = |id: NodeId| {
+        if tree.children(id).is_empty() {
+            Vec2::new(150.0, 20.0)
+        } else {
+            Vec2::new(80.0, 20.0)
+        }
+    };
+    for avail in [
+        Vec2::new(300.0, 340.0),
+        Vec2::new(620.0, 430.0),
+        Vec2::new(2000.0, 400.0),
+    ] {
+        let a = fit_layout(&tree, &size, avail, 6.0, 1.0);
+        let rects: Vec<(NodeId, Rect)> = tree
+            .all_preorder()
+            .iter()
+            .map(|&n| (n, a.rects[&n]))
+            .collect();
+        assert_eq!(rects.len(), 200);
+        for (i, (_, r)) in rects.iter().enumerate() {
+            for (_, q) in &rects[i + 1..] {
+                assert!(
+                    !r.intersects(*q) || r.intersect(*q).area() <= 0.0,
+                    "{avail:?}: {r:?} {q:?}"
+                );
+            }
+        }
+        for &(n, r) in &rects {
+            for c in tree.children(n) {
+                assert!(
+                    a.rects[c].top() >= r.bottom(),
+                    "{avail:?}: a child above its parent"
+                );
+            }
+            // Stacked children come in order: down each column, columns left to right.
+            if a.stacked.contains(&n) {
+                for w in tree.children(n).windows(2) {
+                    let (p, q) = (a.rects[&w[0]], a.rects[&w[1]]);
+                    assert!(
+                        q.top() >= p.bottom() || q.left() >= p.right(),
+                        "{avail:?}: out of order"
+                    );
+                }
+            }
+        }
+        assert_eq!(a.edges.len(), 199, "one edge per child");
+    }
+}
+
+#[test]
+fn folding_to_fit_keeps_the_top_and_the_users_choices() {
+    let tree = bt_builder::format::mdsl::parse(&paper_tree(60)).unwrap();
+    let root = tree.main_root().unwrap();
+    let top = tree.children(root)[0];
+    let first = tree.children(top)[0];
+    let size = |id: NodeId, folded: bool| {
+        let w = if tree.children(id).is_empty() {
+            150.0
+        } else {
+            80.0
+        };
+        Vec2::new(if folded { w + 24.0 } else { w }, 20.0)
+    };
+    let avail = Vec2::new(300.0, 340.0);
+    let legible = 12.0 / 14.0;
+    let none = HashSet::new();
+    let open: HashSet<NodeId> = [first].into_iter().collect();
+    let folded = auto_collapse(&tree, &size, avail, 6.0, legible, &none, &open);
+    assert!(!folded.is_empty(), "60 nodes do not fit 300x340 unfolded");
+    assert!(!folded.contains(&root) && !folded.contains(&top));
+    assert!(
+        !folded.contains(&first),
+        "a node the user opened stays open"
+    );
+    let shown = shown_tree(&tree, &folded);
+    let sz = |id: NodeId| size(id, folded.contains(&id));
+    assert!(
+        best_fit_zoom(&shown, &sz, avail, 6.0) >= legible - 1e-4,
+        "it fits"
+    );
+    // A fold the user made is kept even when everything would fit.
+    let mine: HashSet<NodeId> = [first].into_iter().collect();
+    let big = auto_collapse(
+        &tree,
+        &size,
+        Vec2::new(5000.0, 5000.0),
+        6.0,
+        legible,
+        &mine,
+        &none,
+    );
+    assert_eq!(big, mine);
 }
