@@ -391,8 +391,8 @@ impl GraphEditor {
         out
     }
 
-    /// What the graph editor drawn in `ctx` showed in its last frame (the last one drawn, if there
-    /// are several editors).
+    /// What the graph editor last drawn with `ctx` showed in its last frame (with several editors,
+    /// the one drawn last).
     pub fn last_frame(ctx: &egui::Context) -> Option<Arc<GraphFrame>> {
         ctx.data(|d| d.get_temp::<Arc<GraphFrame>>(Id::new("bt_graph_editor_frame")))
     }
