@@ -144,6 +144,7 @@ impl AppCore {
         self.doc.previous = Some(self.doc.tree().clone());
         self.doc.editor.replace(label, tree);
         self.doc.tree_changed();
+        self.events.push(super::CoreEvent::TreeReplaced);
     }
 
     /// Saves the tree's text atomically (write, then rename).

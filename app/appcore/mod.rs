@@ -78,6 +78,8 @@ pub enum CoreEvent {
     ShowChat,
     /// A different document (scene and tree) was opened: panels drop their selection and buffers.
     DocumentReplaced,
+    /// The tree was replaced as a whole (a file opened, a chat version loaded): views fit it again.
+    TreeReplaced,
 }
 
 /// Where a rendered head-camera image (or why there is none) arrives.

@@ -139,7 +139,11 @@ impl BtApp {
         let events = self.core.take_events();
         for e in &events {
             match e {
-                CoreEvent::DocumentReplaced => self.graph.select(None),
+                CoreEvent::DocumentReplaced => {
+                    self.graph.select(None);
+                    self.graph.fit();
+                }
+                CoreEvent::TreeReplaced => self.graph.fit(),
                 CoreEvent::ShowChat => self.left = LeftTab::Chat,
                 CoreEvent::ChatDraft(text) => self.chat.input = text.clone(),
                 _ => {}

@@ -267,11 +267,11 @@ impl ChatPanel {
                     });
             }
             Entry::Accepted { version, warnings } => {
-                ui.horizontal(|ui| {
-                    ui.colored_label(
-                        egui::Color32::from_rgb(0x3c, 0xa0, 0x50),
-                        format!("✔ Tree version {} verified and loaded.", version + 1),
-                    );
+                ui.colored_label(
+                    egui::Color32::from_rgb(0x3c, 0xa0, 0x50),
+                    format!("✔ Tree version {} verified and loaded.", version + 1),
+                );
+                ui.horizontal_wrapped(|ui| {
                     if ui.small_button("Restore").clicked() {
                         out.push(Command::RestoreVersion(version));
                     }

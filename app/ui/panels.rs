@@ -146,38 +146,37 @@ fn node_history(ui: &mut egui::Ui, core: &AppCore, id: NodeId, out: &mut Vec<Com
     let ran = changes.iter().filter(|c| c.2 == State::Running).count();
     let ok = changes.iter().filter(|c| c.2 == State::Succeeded).count();
     let failed = changes.iter().filter(|c| c.2 == State::Failed).count();
-    egui::CollapsingHeader::new(format!(
-        "History: ran {ran}×, succeeded {ok}, failed {failed}"
-    ))
-    .id_salt(("history", id.0))
-    .default_open(true)
-    .show(ui, |ui| {
-        egui::ScrollArea::vertical()
-            .id_salt(("history_list", id.0))
-            .max_height(160.0)
-            .show(ui, |ui| {
-                if changes.is_empty() {
-                    ui.weak("Not run yet.");
-                }
-                for (i, tick, s) in changes.iter().rev().take(200) {
-                    let color = match s {
-                        State::Failed => egui::Color32::from_rgb(0xe5, 0x48, 0x48),
-                        State::Succeeded => egui::Color32::from_rgb(0x3c, 0xa0, 0x50),
-                        _ => ui.visuals().text_color(),
-                    };
-                    let link = ui.add(
-                        egui::Label::new(
-                            egui::RichText::new(format!("tick {tick}: {}", s.as_str()))
-                                .color(color),
-                        )
-                        .sense(egui::Sense::click()),
-                    );
-                    if link.on_hover_text("Show this tick").clicked() {
-                        out.push(Command::ShowFrame(*i));
+    egui::CollapsingHeader::new(format!("History: {ran} run(s)"))
+        .id_salt(("history", id.0))
+        .default_open(true)
+        .show(ui, |ui| {
+            ui.label(format!("{ok} succeeded, {failed} failed"));
+            egui::ScrollArea::vertical()
+                .id_salt(("history_list", id.0))
+                .max_height(160.0)
+                .show(ui, |ui| {
+                    if changes.is_empty() {
+                        ui.weak("Not run yet.");
                     }
-                }
-            });
-    });
+                    for (i, tick, s) in changes.iter().rev().take(200) {
+                        let color = match s {
+                            State::Failed => egui::Color32::from_rgb(0xe5, 0x48, 0x48),
+                            State::Succeeded => egui::Color32::from_rgb(0x3c, 0xa0, 0x50),
+                            _ => ui.visuals().text_color(),
+                        };
+                        let link = ui.add(
+                            egui::Label::new(
+                                egui::RichText::new(format!("tick {tick}: {}", s.as_str()))
+                                    .color(color),
+                            )
+                            .sense(egui::Sense::click()),
+                        );
+                        if link.on_hover_text("Show this tick").clicked() {
+                            out.push(Command::ShowFrame(*i));
+                        }
+                    }
+                });
+        });
     // A visual check's answers: the records of its question (answered from outside), else ground truth.
     let question = node.kind.call().and_then(|c| {
         c.args.iter().find_map(|a| match a {
@@ -196,7 +195,7 @@ fn node_history(ui: &mut egui::Ui, core: &AppCore, id: NodeId, out: &mut Vec<Com
         .iter()
         .filter(|v| v.question == question)
         .collect();
-    ui.label(format!("Asks: \u{201c}{question}\u{201d}"));
+    ui.add(egui::Label::new(format!("Asks: \u{201c}{question}\u{201d}")).wrap());
     if records.is_empty() {
         if ok + failed > 0 {
             ui.weak("Answered by the simulator's ground truth (no image is sent).");
@@ -577,7 +576,7 @@ pub fn graph(
     };
     let selected = graph.selected();
     let mut edit = None;
-    egui::Panel::right("inspector").resizable(true).default_size(230.0).show(ui, |ui| {
+    egui::Panel::right("inspector").resizable(true).default_size(230.0).max_size(320.0).show(ui, |ui| {
         ui.heading("Inspector");
         match selected {
             Some(id) => edit = super::inspector::show(ui, doc.tree(), id, &doc.scene).map(|c| (id, c)),

@@ -353,6 +353,7 @@ impl AppCore {
     fn load_version_text(&mut self, mdsl: String) {
         self.doc.text = mdsl;
         self.doc.text_changed();
+        self.events.push(crate::appcore::CoreEvent::TreeReplaced);
     }
 
     /// Marks in the graph what the current tree changed since tree version `i` (by tree matching), without
