@@ -795,3 +795,70 @@ fn a_stopped_run_starts_no_trial_and_a_later_run_does_them() {
     let r = run_suite(&suite, &o, &ModelSource::None, &quiet).unwrap();
     assert_eq!((r.ran, r.left, r.records.len()), (6, 0, 6));
 }
+
+#[test]
+fn crowded_tables_of_three_and_four_cups_are_cleared_with_ground_truth() {
+    // The cups suite's variations with the count fixed at 3 and at 4, eight seeds each, the shipped tree
+    // and ground truth. These draws used to fail about a quarter of the time: cups drawn beyond the
+    // right arm's reach from table_area ("target out of reach"), and cups 8.8 cm apart (centre to
+    // centre) knocked over when a neighbour was grasped and lifted. Every one must now meet every
+    // criterion, and the draws must keep the cups apart.
+    let dir = temp_dir("crowded");
+    let case = |name: &str, n: usize| {
+        format!(
+            "[[case]]\nname = '{name}'\nscene = 'ROOT/scenes/cafe'\ntrials = 8\n\
+             tree = 'ROOT/scenes/cafe/trees/clear_cups.mdsl'\ninstruction = 'Throw away all cups on the table.'\n\
+             [case.variations]\ncount = [{n}, {n}]\n"
+        )
+    };
+    let suite = suite_in(
+        &dir,
+        &format!(
+            "name = 'crowded'\nseed = 100\nperception = 'truth'\n\
+             [variations]\nobject = 'cup'\nliquid = 'random'\nliquid_probability = 0.5\npositions = 0.04\n\
+             stain_strength = [0.1, 1.0]\n{}{}",
+            case("three_cups", 3),
+            case("four_cups", 4)
+        ),
+    );
+    let r = run_suite(
+        &suite,
+        &EvalOptions::new(dir.join("out")),
+        &ModelSource::None,
+        &quiet,
+    )
+    .unwrap();
+    assert!(r.errors.is_empty(), "{:?}", r.errors);
+    assert_eq!(r.records.len(), 16);
+    let mut failed = Vec::new();
+    for rec in &r.records {
+        let n = if rec.case == "three_cups" { 3 } else { 4 };
+        assert_eq!(rec.variation["count"], n, "{rec:?}");
+        let pos: Vec<[f64; 2]> = rec.variation["positions"]
+            .as_object()
+            .unwrap()
+            .values()
+            .map(|p| [p[0].as_f64().unwrap(), p[1].as_f64().unwrap()])
+            .collect();
+        assert_eq!(pos.len(), n);
+        for (i, a) in pos.iter().enumerate() {
+            for b in &pos[i + 1..] {
+                let d = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
+                // 8 cm cups, at least MIN_GAP (5 cm) between their sides (positions are rounded to 0.1 mm).
+                assert!(
+                    d >= 0.08 + bt_builder::eval::MIN_GAP - 2e-4,
+                    "{} trial {}: cups {d:.3} m apart",
+                    rec.case,
+                    rec.trial
+                );
+            }
+        }
+        if !rec.success {
+            failed.push(format!(
+                "{} trial {} (seed {}): {:?}, {:?}",
+                rec.case, rec.trial, rec.seed, rec.failure, rec.criteria
+            ));
+        }
+    }
+    assert!(failed.is_empty(), "{}", failed.join("\n"));
+}

@@ -518,3 +518,77 @@ fn an_edit_applied_in_the_app_changes_the_motion_the_viewport_run_makes() {
         "{approach:?} -> {approach2:?}"
     );
 }
+
+/// The cafe scene with its one cup `cup_1` at `(x, y)` on the table (`cup_2` removed).
+fn one_cup_at(x: f64, y: f64) -> Setup {
+    setup_with(|v| {
+        let inst = &mut v["simulation"]["instances"];
+        inst.as_object_mut().unwrap().remove("cup_2");
+        inst["cup_1"]["position"] = json!([x, y, 0.75]);
+    })
+}
+
+#[test]
+fn a_cup_out_of_reach_from_the_stand_makes_the_base_step_closer_and_one_beyond_stays_out_of_reach()
+{
+    // As authored the cups are within reach from table_area: the base stays.
+    let r = run(&one_cup_at(0.7, 0.08), PICK);
+    assert_eq!(r.root, State::Succeeded);
+    assert!(r
+        .lines
+        .iter()
+        .any(|l| l["what"] == "stays" && l["step"] == "NAVIGATION near=cup"));
+    // Far to the robot's left (its right arm grasps from the right) and far back on the table: out of
+    // the arm's reach from table_area (0.2, 0.2). The base steps sideways / closer, keeping its heading
+    // and its distance from the table, and the grasp succeeds.
+    for (x, y) in [(0.75, 0.43), (0.82, 0.3), (0.8, 0.6)] {
+        let r = run(&one_cup_at(x, y), PICK);
+        assert_eq!(
+            r.root,
+            State::Succeeded,
+            "cup at ({x}, {y}): {:#?}",
+            r.sim_lines()
+        );
+        let moved = r
+            .lines
+            .iter()
+            .find(|l| l["what"] == "steps closer")
+            .unwrap_or_else(|| panic!("cup at ({x}, {y}): no step closer"));
+        assert!(
+            moved["detail"]
+                .as_str()
+                .unwrap()
+                .contains("cup_1 is out of the arm's reach from here"),
+            "{moved}"
+        );
+        let base = vec3(&r.motion("NAVIGATION near=cup")["base"]);
+        let d = ((base[0] - 0.2).powi(2) + (base[1] - 0.2).powi(2)).sqrt();
+        assert!(
+            d > 0.01 && d <= 0.4 + 1e-9,
+            "cup at ({x}, {y}): base {base:?}"
+        );
+        assert!(
+            (base[2] - -0.07995737744402315).abs() < 1e-6,
+            "the heading is kept: {base:?}"
+        );
+        // The base (radius 0.28) stays clear of the table (near edge at x = 0.55).
+        assert!(base[0] + 0.28 <= 0.55 - 0.02 + 1e-6, "{base:?}");
+        assert!(r.run.world().held.is_some(), "cup at ({x}, {y}) is held");
+    }
+    // At the far edge of the table no stop in range reaches it: the base stays and the grasp fails
+    // honestly, saying how far short the hand stops.
+    let r = run(&one_cup_at(1.1, 0.2), PICK);
+    assert_eq!(r.root, State::Failed);
+    assert!(r
+        .lines
+        .iter()
+        .any(|l| l["what"] == "stays" && l["step"] == "NAVIGATION near=cup"));
+    assert!(
+        r.lines.iter().any(|l| l["what"] == "failed"
+            && l["detail"]
+                .as_str()
+                .is_some_and(|d| d.starts_with("target out of reach: the hand stops"))),
+        "{:#?}",
+        r.sim_lines()
+    );
+}

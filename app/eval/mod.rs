@@ -24,7 +24,7 @@ pub mod store;
 pub use record::{Answer, CheckRecord, FailureClass, RunInfo, TrialRecord};
 pub use stats::{wilson, Rate};
 pub use suite::{Case, Suite};
-pub use variation::{draw, Variations};
+pub use variation::{draw, Variations, MIN_GAP};
 
 #[cfg(not(target_arch = "wasm32"))]
 pub use runner::{run_suite, EvalOptions, EvalOutcome, ModelSource};

@@ -448,8 +448,14 @@ pub fn draw(env: &Environment, v: &Variations, seed: u64) -> Result<Drawn, Strin
     })
 }
 
+/// The smallest gap between two instances placed on the same asset, metres: room for a gripper's
+/// finger (1.5 cm) between them with clearance on both sides, as cups stand on a cafe table. Tighter
+/// draws left the fingers or the lifted cup touching a neighbour.
+pub const MIN_GAP: f64 = 0.05;
+
 /// Places `names` on their assets' tops: each moves up to `radius` from where it stood, new ones
-/// (`spread`: the count varied) anywhere near the others; instances keep 2.2 radii apart.
+/// (`spread`: the count varied) anywhere near the others; instances keep at least [`MIN_GAP`] between
+/// their sides.
 fn place(
     env: &mut Environment,
     names: &[String],
@@ -491,7 +497,7 @@ fn place(
             placed.iter().filter(|p| p.0 == asset).collect();
         let free = |l: [f64; 2]| {
             others.iter().all(|(_, o, r)| {
-                ((l[0] - o[0]).powi(2) + (l[1] - o[1]).powi(2)).sqrt() >= 1.1 * (r + r_obj)
+                ((l[0] - o[0]).powi(2) + (l[1] - o[1]).powi(2)).sqrt() >= r + r_obj + MIN_GAP
             })
         };
         let mut spot = None;

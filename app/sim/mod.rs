@@ -30,7 +30,7 @@ pub use situation::{
     Target,
 };
 pub use skills::{NamedPose, SkillError, SkillMap, Step, StepKind, StepSpec};
-pub use steps::{ActionRun, Progress, StepEvent, FIND_RANGE, GRASP_TOLERANCE};
+pub use steps::{ActionRun, Progress, StepEvent, FIND_RANGE, GRASP_TOLERANCE, STEP_CLOSER_RANGE};
 pub use view::{head_camera, head_camera_at, overview_camera, scene_of, scene_of_snapshot};
 pub use world::{
     from_pose, scene_pose, to_pose, AssetBody, AssetKind, BodyShape, Held, ObjectBody, RobotState,

@@ -17,6 +17,13 @@ use serde_json::{json, Value};
 pub const FIND_RANGE: f64 = 2.5;
 /// How close the tool must be to an object's side to close on it, metres.
 pub const GRASP_TOLERANCE: f64 = 0.025;
+/// How far NAVIGATION near an object may move the base to bring the object into the arm's reach,
+/// metres.
+pub const STEP_CLOSER_RANGE: f64 = 0.4;
+/// The radius of the robot base's collider (`World::build`), metres.
+const BASE_RADIUS: f64 = 0.28;
+/// How far the base keeps from every asset when it steps closer to an object, metres.
+const BASE_CLEARANCE: f64 = 0.02;
 
 /// Where an action stands.
 #[derive(Debug, Clone, PartialEq)]
@@ -560,12 +567,12 @@ impl ActionRun {
                 let (r, at) = self.target_situation(near, world, ctx)?;
                 let Some(n) = r.nav_position else {
                     self.notes.extend(r.notes);
-                    self.log(
+                    self.stay_or_step_closer(
+                        near,
+                        format!("no nav_position for {near}"),
                         world,
-                        "stays",
-                        format!("no nav_position for {near}: the base stays where it is"),
+                        ctx,
                     );
-                    self.next_with(world, Some(&*ctx));
                     return Ok(());
                 };
                 self.notes.extend(r.notes.iter().cloned());
@@ -586,12 +593,12 @@ impl ActionRun {
                     match ctx.motion.defaults.nav_position {
                         Some(d) => target = stop(d),
                         None => {
-                            self.log(
+                            self.stay_or_step_closer(
+                                near,
+                                format!("nav_position for {near} is out of reach"),
                                 world,
-                                "stays",
-                                format!("nav_position for {near} is out of reach: the base stays where it is"),
+                                ctx,
                             );
-                            self.next_with(world, Some(&*ctx));
                             return Ok(());
                         }
                     }
@@ -1037,6 +1044,119 @@ impl ActionRun {
         ok
     }
 
+    /// NAVIGATION near an object without a usable stop: the base stays where it is when the arm can make
+    /// the grasp from there; otherwise it steps to the nearest stop (keeping its heading, at most
+    /// [`STEP_CLOSER_RANGE`] away, clear of every asset) from which IK reaches both the pre-grasp and the
+    /// grasp pose, as a mobile manipulator shuffles along a table. With no such stop, or when `name` is
+    /// not the found object, it stays (and the grasp fails later, saying how far short the hand stops).
+    fn stay_or_step_closer(
+        &mut self,
+        name: &str,
+        why: String,
+        world: &mut World,
+        ctx: &mut Context<'_>,
+    ) {
+        if let Some(i) = self.found.filter(|&i| matches(world, i, name)) {
+            if let Some(stop) = self.stop_in_reach(i, world, ctx) {
+                let b = world.robot.base;
+                let d = ((stop[0] - b[0]).powi(2) + (stop[1] - b[1]).powi(2)).sqrt();
+                self.log(
+                    world,
+                    "steps closer",
+                    format!(
+                        "{why}; {} is out of the arm's reach from here: the base moves {d:.2} m to ({:.2}, {:.2})",
+                        world.objects[i].name, stop[0], stop[1]
+                    ),
+                );
+                self.active = Some(Active::Drive {
+                    target: stop,
+                    phase: 0,
+                });
+                return;
+            }
+        }
+        self.log(world, "stays", format!("{why}: the base stays where it is"));
+        self.next_with(world, Some(&*ctx));
+    }
+
+    /// Where the base should stand to grasp object `i`: `None` when it can from where it stands (or from
+    /// nowhere nearby), else the nearest clear stop from which it can. Candidates lie on a 5 cm grid in
+    /// the base frame, nearest first, so the choice is deterministic.
+    fn stop_in_reach(
+        &mut self,
+        i: usize,
+        world: &mut World,
+        ctx: &Context<'_>,
+    ) -> Option<[f64; 3]> {
+        let b = world.robot.base;
+        if self.grasp_reachable_from(i, b, world, ctx) {
+            return None;
+        }
+        let step = 0.05;
+        let n = (STEP_CLOSER_RANGE / step).round() as i32;
+        let mut offsets: Vec<(f64, i32, i32)> = Vec::new();
+        for fx in -n..=n {
+            for ly in -n..=n {
+                let d = step * f64::from(fx * fx + ly * ly).sqrt();
+                if (fx, ly) != (0, 0) && d <= STEP_CLOSER_RANGE + 1e-9 {
+                    offsets.push((d, fx, ly));
+                }
+            }
+        }
+        offsets.sort_by(|a, c| a.0.total_cmp(&c.0).then(a.1.cmp(&c.1)).then(a.2.cmp(&c.2)));
+        let axes = level(b[2]);
+        for (_, fx, ly) in offsets {
+            let off = axes * Vector3::new(step * f64::from(fx), step * f64::from(ly), 0.0);
+            let stop = [b[0] + off.x, b[1] + off.y, b[2]];
+            let centre = Point3::new(stop[0], stop[1], 0.0);
+            let clear = world
+                .assets
+                .iter()
+                .all(|a| footprint_distance(a, &centre) >= BASE_RADIUS + BASE_CLEARANCE);
+            if clear && self.grasp_reachable_from(i, stop, world, ctx) {
+                return Some(stop);
+            }
+        }
+        None
+    }
+
+    /// Whether, with the base at `base`, IK reaches the pre-grasp pose of object `i` and then, from
+    /// there, its grasp pose (or the mapping's default pair when the situation's bring pose is out of
+    /// reach), as the BRING steps will. The world and this run are left as they were.
+    fn grasp_reachable_from(
+        &mut self,
+        i: usize,
+        base: [f64; 3],
+        world: &mut World,
+        ctx: &Context<'_>,
+    ) -> bool {
+        let (saved_base, saved_q, saved_tool) =
+            (world.robot.base, world.robot.q.clone(), world.tool_link);
+        let (saved_plan, saved_notes) = (self.plan.take(), self.notes.len());
+        world.robot.base = base;
+        let plan = self.grasp_plan(i, world, ctx);
+        let both = |world: &mut World, pre: &Isometry3<f64>, grasp: &Isometry3<f64>| {
+            let Ok(q) = reach(world, ctx, pre, 0.3) else {
+                return false;
+            };
+            let start = std::mem::replace(&mut world.robot.q, q);
+            let ok = reach(world, ctx, grasp, 0.3).is_ok();
+            world.robot.q = start;
+            ok
+        };
+        let ok = both(world, &plan.pre, &plan.grasp)
+            || plan
+                .fallback
+                .as_ref()
+                .is_some_and(|(pre, grasp, _)| both(world, pre, grasp));
+        world.robot.base = saved_base;
+        world.robot.q = saved_q;
+        world.tool_link = saved_tool;
+        self.plan = saved_plan;
+        self.notes.truncate(saved_notes);
+        ok
+    }
+
     /// The situation of the object FIND found (when it matches `name`) or of the asset `name`, and the
     /// point `nav_position` is measured from (the object's centre, the asset's base).
     fn target_situation(
@@ -1417,6 +1537,20 @@ fn is_wiper(type_name: &str) -> bool {
     ["cloth", "sponge", "towel", "rag"]
         .iter()
         .any(|w| type_name.contains(w))
+}
+
+/// Horizontal distance from a point to an asset's footprint (0 inside it).
+fn footprint_distance(a: &super::world::AssetBody, p: &Point3<f64>) -> f64 {
+    let local = a.pose.inverse() * p;
+    let s = a.shape.size();
+    match a.shape {
+        super::world::BodyShape::Box(_) => {
+            let dx = (local.x.abs() - s[0] / 2.0).max(0.0);
+            let dy = (local.y.abs() - s[1] / 2.0).max(0.0);
+            (dx * dx + dy * dy).sqrt()
+        }
+        _ => ((local.x * local.x + local.y * local.y).sqrt() - s[0] / 2.0).max(0.0),
+    }
 }
 
 fn distance_2d(p: &Point3<f64>, base: [f64; 3]) -> f64 {
