@@ -26,15 +26,15 @@ use bt_builder::sim::{scene_of, Deferred, GroundTruth, Setup, SimRun, World};
 use bt_builder::vision::IMAGE_SIZE;
 use nalgebra::{Isometry3, Vector3};
 
-/// The held cup must cover at least this fraction of the image (about 50 x 50 pixels at 512 x 384; the
-/// cup is carried half a metre from the head camera, where the arm stays out of the way).
-const MIN_COVERAGE: f64 = 0.012;
+/// The held cup must cover at least this fraction of the image (about 95 x 95 pixels at 512 x 384: the
+/// PickUp's inspect pose holds it about 0.3 m in front of the head camera, its opening towards it).
+const MIN_COVERAGE: f64 = 0.045;
 /// At least this fraction of the held cup's own pixels must be visible.
 const MIN_UNOCCLUDED: f64 = 0.8;
 /// With liquid, at least this fraction of the visible cup must be its liquid surface.
-const MIN_LIQUID: f64 = 0.12;
+const MIN_LIQUID: f64 = 0.4;
 /// Stained, at least this fraction of the visible cup must be stain.
-const MIN_STAIN: f64 = 0.04;
+const MIN_STAIN: f64 = 0.15;
 /// Liquid and cup must differ by at least this much in mean 8-bit luma.
 const MIN_LIQUID_CONTRAST: f64 = 50.0;
 /// Stain pixels must differ from the same pixels without the stain by at least this much (mean 8-bit

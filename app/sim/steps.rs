@@ -670,7 +670,12 @@ impl ActionRun {
                             None,
                         )
                     }
-                    _ => self.bring_target(step, world, ctx)?,
+                    _ => {
+                        if step.text("object") == Some("held") && world.held.is_none() {
+                            return Err("nothing in hand to bring".into());
+                        }
+                        self.bring_target(step, world, ctx)?
+                    }
                 };
                 let mut target = match (reach(world, ctx, &pose, 0.3), fallback) {
                     (Ok(t), _) => t,
@@ -732,7 +737,7 @@ impl ActionRun {
                 let mut target = world.robot.q.clone();
                 let arm = current_arm(world, ctx);
                 if let Some(g) = world.robot.model.joint(&arm.gripper_joint) {
-                    target[g] = arm.gripper_range.1;
+                    target[g] = contact_opening(world, g, i, arm.gripper_range);
                 }
                 self.active = Some(Active::Joints {
                     target,
@@ -1224,7 +1229,10 @@ impl ActionRun {
             b[2]
         });
         let mut rot = rot0;
-        let grasp_at = c.coords - approach * depth;
+        // The tool closes `depth` short of the centre along the direction its fingers point (its x axis),
+        // centred across the object: the fingers stand either side of it, around its wall, however the
+        // hand moved in.
+        let grasp_at = c.coords - rot0 * Vector3::x() * depth;
         let pre0 = Isometry3::from_parts(
             Translation3::from(grasp_at - approach * ctx.motion.defaults.approach_distance),
             rot0,
@@ -1537,6 +1545,41 @@ fn is_wiper(type_name: &str) -> bool {
     ["cloth", "sponge", "towel", "rag"]
         .iter()
         .any(|w| type_name.contains(w))
+}
+
+/// The gripper position at which the closing fingers meet object `i`'s sides rather than closing through
+/// it: the object's half width across the fingers less where the finger's inner face sits at position 0
+/// (its joint's offset along the closing axis minus half the finger's thickness), kept within the
+/// gripper's `(open, closed)` range.
+fn contact_opening(world: &World, g: usize, i: usize, (open, closed): (f64, f64)) -> f64 {
+    let model = &world.robot.model;
+    let j = &model.joints[g];
+    let axis = j.axis;
+    let offset = j.origin.translation.vector.dot(&axis).abs();
+    let thickness = model.links[j.child]
+        .visuals
+        .iter()
+        .map(|v| match v.shape {
+            crate::robot::Shape::Box { size } => {
+                let a = v.origin.rotation.inverse() * axis;
+                (a.x.abs() * size[0] + a.y.abs() * size[1] + a.z.abs() * size[2]) / 2.0
+            }
+            crate::robot::Shape::Cylinder { radius, .. }
+            | crate::robot::Shape::Capsule { radius, .. }
+            | crate::robot::Shape::Sphere { radius } => radius,
+        })
+        .fold(0.0, f64::max);
+    let s = world.objects[i].shape.size();
+    let half = s[0].min(s[1]) / 2.0;
+    let touch = half - (offset - thickness) + 0.001;
+    let (lo, hi) = if open < closed {
+        (open, closed)
+    } else {
+        (closed, open)
+    };
+    // Closing moves from `open` towards `closed`: the contact lies between them.
+    let q = closed + (touch - closed.abs()) * (open - closed).signum();
+    q.clamp(lo, hi)
 }
 
 /// Horizontal distance from a point to an asset's footprint (0 inside it).
