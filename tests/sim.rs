@@ -296,3 +296,96 @@ fn cafe_tree_clears_both_cups_whichever_holds_the_coffee() {
         }
     }
 }
+
+/// Points spread over link `k`'s visual shapes (a 5 x 5 x 5 grid over each box, the centre of others),
+/// in the world.
+fn link_points(world: &bt_builder::sim::World, k: usize) -> Vec<nalgebra::Point3<f64>> {
+    use bt_builder::robot::Shape;
+    let pose = world.robot.link_poses()[k];
+    let mut out = Vec::new();
+    for v in &world.robot.model.links[k].visuals {
+        let at = pose * v.origin;
+        match v.shape {
+            Shape::Box { size } => {
+                for i in 0..5 {
+                    for j in 0..5 {
+                        for l in 0..5 {
+                            let f = |n: i32, s: f64| (n as f64 / 4.0 - 0.5) * s;
+                            out.push(at * nalgebra::Point3::new(f(i, size[0]), f(j, size[1]), f(l, size[2])));
+                        }
+                    }
+                }
+            }
+            _ => out.push(at * nalgebra::Point3::origin()),
+        }
+    }
+    out
+}
+
+#[test]
+fn the_gripper_holds_each_cup_from_outside_its_fingers_on_the_wall() {
+    // At every visual check after a PickUp the closed fingers (the links moved by prismatic joints on the
+    // tool's parent link) stand outside the held cup's volume, and touch its wall (within 5 mm).
+    let (setup, tree) = cafe();
+    let mut run = SimRun::new(
+        &setup,
+        &tree,
+        Box::new(bt_builder::sim::Deferred::new("check")),
+        1,
+    )
+    .unwrap();
+    let mut checked = 0;
+    for _ in 0..20 {
+        run.run_to_end(20_000);
+        let Some(p) = run.waiting().cloned() else {
+            break;
+        };
+        let w = run.world();
+        if let Some(h) = w.held {
+            let model = &w.robot.model;
+            let wrist = model
+                .joints
+                .iter()
+                .find(|j| j.child == w.tool_link)
+                .map(|j| j.parent)
+                .expect("the tool link has a parent");
+            let fingers: Vec<usize> = model
+                .joints
+                .iter()
+                .filter(|j| j.parent == wrist && j.kind == bt_builder::robot::JointKind::Prismatic)
+                .map(|j| j.child)
+                .collect();
+            assert_eq!(fingers.len(), 2, "two fingers");
+            let cup = w.object_pose(h.object);
+            let s = w.objects[h.object].shape.size();
+            let (r, height) = (s[0] / 2.0, s[2]);
+            for &f in &fingers {
+                let pts = link_points(w, f);
+                let mut nearest = f64::MAX;
+                for q in &pts {
+                    let l = cup.inverse() * q;
+                    let radial = (l.x * l.x + l.y * l.y).sqrt();
+                    let inside = radial < r - 0.001 && l.z > 0.001 && l.z < height - 0.001;
+                    assert!(
+                        !inside,
+                        "{}: finger {} reaches into {} at radius {radial:.4} (cup radius {r}), height {:.3}",
+                        p.question.text, model.links[f].name, w.objects[h.object].name, l.z
+                    );
+                    if l.z > 0.0 && l.z < height {
+                        nearest = nearest.min((radial - r).abs());
+                    }
+                }
+                assert!(
+                    nearest < 0.005,
+                    "finger {} is {nearest:.4} m from the wall of {}",
+                    model.links[f].name,
+                    w.objects[h.object].name
+                );
+            }
+            checked += 1;
+        }
+        let j = bt_builder::sim::GroundTruth::truth(&p.question, run.world());
+        assert!(run.answer(j, None));
+    }
+    assert!(checked >= 2, "checked {checked} grasps");
+}
