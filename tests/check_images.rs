@@ -4,7 +4,7 @@
 //!
 //! For every visual check asked while the robot holds a cup, the test renders the image exactly as the
 //! model would get it (the deferred question's scene and camera, at `vision::IMAGE_SIZE`) and asserts that
-//! the held cup covers a useful part of the image, that at least 80% of it is unoccluded (visible cup
+//! the held cup covers a useful part of the image, that at least 95% of it is unoccluded (visible cup
 //! pixels / pixels of the cup rendered alone), that the cup with coffee shows its liquid surface (brown,
 //! distinct from the cup) and no stain, and that the empty stained cup shows its stain (visibly darker
 //! than the clean cup there) and no liquid. Sabotaged scenes (liquid hidden or sunk below the cup's bottom,
@@ -26,11 +26,11 @@ use bt_builder::sim::{scene_of, Deferred, GroundTruth, Setup, SimRun, World};
 use bt_builder::vision::IMAGE_SIZE;
 use nalgebra::{Isometry3, Vector3};
 
-/// The held cup must cover at least this fraction of the image (about 95 x 95 pixels at 512 x 384: the
-/// PickUp's inspect pose holds it about 0.3 m in front of the head camera, its opening towards it).
-const MIN_COVERAGE: f64 = 0.045;
-/// At least this fraction of the held cup's own pixels must be visible.
-const MIN_UNOCCLUDED: f64 = 0.8;
+/// The held cup must cover at least this fraction of the image (about 120 x 120 pixels at 512 x 384:
+/// the PickUp's inspect pose holds it about 0.3 m in front of the head camera, its opening towards it).
+const MIN_COVERAGE: f64 = 0.075;
+/// At least this fraction of the held cup's own pixels must be visible (the arm stays below and beside it).
+const MIN_UNOCCLUDED: f64 = 0.95;
 /// With liquid, at least this fraction of the visible cup must be its liquid surface.
 const MIN_LIQUID: f64 = 0.4;
 /// Stained, at least this fraction of the visible cup must be stain.

@@ -592,3 +592,25 @@ fn a_cup_out_of_reach_from_the_stand_makes_the_base_step_closer_and_one_beyond_s
         r.sim_lines()
     );
 }
+
+#[test]
+fn pickup_lifts_the_cup_straight_up_after_the_situations_depart_motion() {
+    // The cafe cup's depart direction [-0.1, 0, 0] slides it back along the table; the mapping's second
+    // PICK (`"direction": [0, 0, 1]`) then lifts it clear of the cups around it.
+    let setup = Setup::with_cafe_bot(cafe_scene().environment, cafe_scene().actions).unwrap();
+    let r = run(&setup, PICK);
+    assert_eq!(r.root, State::Succeeded);
+    let departs: Vec<[f64; 3]> = r
+        .lines
+        .iter()
+        .filter(|l| l["type"] == "sim" && is_step(l["step"].as_str().unwrap_or(""), "PICK"))
+        .filter(|l| l["what"] == "done")
+        .map(|l| vec3(&l["motion"]["depart"]))
+        .collect();
+    assert_eq!(departs.len(), 2, "{:#?}", r.sim_lines());
+    assert!(
+        dot(unit(departs[0]), [-1.0, 0.0, 0.0]) > 0.95,
+        "{departs:?}"
+    );
+    assert!(dot(unit(departs[1]), [0.0, 0.0, 1.0]) > 0.95, "{departs:?}");
+}

@@ -198,9 +198,23 @@ fn pose(v: &Value, path: &str) -> Result<NamedPose, String> {
             (v.len() == 4).then(|| [v[0], v[1], v[2], v[3]])
         })
         .ok_or_else(|| format!("{path}.orientation: expected a list of 4 numbers"))?;
+    let mut seed = std::collections::BTreeMap::new();
+    if let Some(s) = o.get("seed") {
+        let so = s
+            .as_object()
+            .ok_or_else(|| format!("{path}.seed: expected an object: joint name -> position"))?;
+        for (k, x) in so {
+            let v = x
+                .as_f64()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| format!("{path}.seed.{k}: expected a number"))?;
+            seed.insert(k.clone(), v);
+        }
+    }
     Ok(NamedPose {
         position: p,
         orientation: q,
+        seed,
     })
 }
 

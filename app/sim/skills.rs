@@ -155,6 +155,9 @@ pub struct NamedPose {
     pub position: [f64; 3],
     /// Orientation quaternion `[x, y, z, w]` in the base frame.
     pub orientation: [f64; 4],
+    /// Joint positions (by name) IK starts from when a BRING step reaches this pose, so the arm takes
+    /// it the same way wherever it came from (`"seed"`; empty: from where the arm is).
+    pub seed: BTreeMap<String, f64>,
 }
 
 /// The robot configuration and node mapping read from a skills file.
@@ -292,11 +295,28 @@ impl SkillMap {
                         ));
                     }
                 }
+                let mut seed = BTreeMap::new();
+                if let Some(s) = po.get("seed") {
+                    let so = s.as_object().ok_or_else(|| {
+                        at(
+                            &path.key("seed"),
+                            "expected an object: joint name -> position",
+                        )
+                    })?;
+                    for (k, x) in so {
+                        let v = x
+                            .as_f64()
+                            .filter(|v| v.is_finite())
+                            .ok_or_else(|| at(&path.key("seed").key(k), "expected a number"))?;
+                        seed.insert(k.clone(), v);
+                    }
+                }
                 poses.insert(
                     name.clone(),
                     NamedPose {
                         position: numbers::<3>(po.get("position"), &path.key("position"))?,
                         orientation: numbers::<4>(po.get("orientation"), &path.key("orientation"))?,
+                        seed,
                     },
                 );
             }

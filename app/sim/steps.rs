@@ -660,7 +660,23 @@ impl ActionRun {
                             return Err("nothing in hand to lift".into());
                         }
                         let h = step.number("height").unwrap_or(0.1);
-                        let d = self.depart_direction(world, ctx);
+                        // `"direction": [x, y, z]` (base frame) overrides the situation's depart direction,
+                        // as the mapping's second PICK does to lift the object clear of its neighbours.
+                        let fixed = step
+                            .params
+                            .get("direction")
+                            .and_then(Value::as_array)
+                            .filter(|a| a.len() == 3)
+                            .and_then(|a| {
+                                let v: Vec<f64> = a.iter().filter_map(Value::as_f64).collect();
+                                (v.len() == 3).then(|| Vector3::new(v[0], v[1], v[2]))
+                            })
+                            .filter(|v| v.norm() > 1e-9 && v.iter().all(|c| c.is_finite()))
+                            .map(|v| (level(world.robot.base[2]) * v).normalize());
+                        let d = match fixed {
+                            Some(d) => d,
+                            None => self.depart_direction(world, ctx),
+                        };
                         let t = world.tool_pose();
                         (
                             Isometry3::from_parts(
@@ -677,7 +693,36 @@ impl ActionRun {
                         self.bring_target(step, world, ctx)?
                     }
                 };
-                let mut target = match (reach(world, ctx, &pose, 0.3), fallback) {
+                // A named pose with a `seed`: IK starts from those joint positions instead of where the
+                // arm is, so the pose is reached the same way wherever the arm came from (the inspect view
+                // of a held cup looks the same in every trial).
+                let seed = match step.kind {
+                    StepKind::Bring => step
+                        .text("to")
+                        .and_then(|to| {
+                            let arm = current_arm(world, ctx);
+                            arm.poses
+                                .get(to)
+                                .or_else(|| ctx.skills.poses.get(to))
+                                .map(|p| p.seed.clone())
+                        })
+                        .unwrap_or_default(),
+                    _ => Default::default(),
+                };
+                let solved = if seed.is_empty() {
+                    reach(world, ctx, &pose, 0.3)
+                } else {
+                    let saved = world.robot.q.clone();
+                    for (name, v) in &seed {
+                        if let Some(j) = world.robot.model.joint(name) {
+                            world.robot.q[j] = world.robot.model.joints[j].clamp(*v);
+                        }
+                    }
+                    let r = reach(world, ctx, &pose, 0.3);
+                    world.robot.q = saved;
+                    r
+                };
+                let mut target = match (solved, fallback) {
                     (Ok(t), _) => t,
                     (Err(e), None) => return Err(e),
                     (Err(_), Some(f)) => {
