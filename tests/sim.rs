@@ -311,7 +311,13 @@ fn link_points(world: &bt_builder::sim::World, k: usize) -> Vec<nalgebra::Point3
                     for j in 0..5 {
                         for l in 0..5 {
                             let f = |n: i32, s: f64| (n as f64 / 4.0 - 0.5) * s;
-                            out.push(at * nalgebra::Point3::new(f(i, size[0]), f(j, size[1]), f(l, size[2])));
+                            out.push(
+                                at * nalgebra::Point3::new(
+                                    f(i, size[0]),
+                                    f(j, size[1]),
+                                    f(l, size[2]),
+                                ),
+                            );
                         }
                     }
                 }
