@@ -7,6 +7,7 @@
 
 pub mod actions;
 pub mod appcore;
+pub mod btlog;
 pub mod eval;
 pub mod exec;
 pub mod format;

@@ -3,6 +3,7 @@
 mod actions;
 mod app_core;
 mod btcpp;
+mod btlog;
 mod check_images;
 mod claims;
 mod cli;

@@ -7,6 +7,7 @@ mod check;
 mod convert;
 mod eval;
 mod load;
+mod log;
 mod plan;
 mod prompt;
 mod provider;
@@ -138,6 +139,38 @@ pub enum Command {
         /// Worker threads; 0 uses every core.
         #[arg(long, default_value_t = 0)]
         jobs: usize,
+        /// Write the run as a BehaviorTree.CPP FileLogger2 log (`.btlog`, opens in Groot2); with several
+        /// trials, trial k goes to NAME-k.btlog.
+        #[arg(long, value_name = "FILE")]
+        btlog: Option<PathBuf>,
+    },
+    /// Print a BehaviorTree.CPP log: a FileLogger2 `.btlog` (BT.CPP 4.2 and later) or a SqliteLogger
+    /// `.db3` (every session), as a table, as JSON lines, or per-node statistics.
+    ///
+    /// Exit status: 0 when printed (a cut last record is a warning), 2 when the file cannot be read or is
+    /// malformed.
+    Log {
+        /// The log file.
+        file: PathBuf,
+        /// One JSON object per line: {"t": seconds, "uid": n, "path": "...", "from": "IDLE", "to": "RUNNING"}
+        /// (with --stats, one per node).
+        #[arg(long)]
+        json: bool,
+        /// Only nodes whose BT.CPP path contains NAME.
+        #[arg(long, value_name = "NAME")]
+        node: Option<String>,
+        /// Only transitions at or after S seconds from the start.
+        #[arg(long, value_name = "S")]
+        from: Option<f64>,
+        /// Only transitions at or before S seconds from the start.
+        #[arg(long, value_name = "S")]
+        to: Option<f64>,
+        /// Per node: seconds spent RUNNING and the number of transitions into each status.
+        #[arg(long)]
+        stats: bool,
+        /// With a SQLite log: only this session.
+        #[arg(long, value_name = "ID")]
+        session: Option<i64>,
     },
     /// Print exactly the messages the planner would send to the model for an instruction in a scene.
     ///
@@ -304,6 +337,7 @@ pub fn main() -> i32 {
             max_model_calls,
             robot,
             jobs,
+            btlog,
         }) => run::run(&run::RunArgs {
             scene,
             tree,
@@ -321,6 +355,24 @@ pub fn main() -> i32 {
             max_model_calls,
             robot,
             jobs,
+            btlog,
+        }),
+        Some(Command::Log {
+            file,
+            json,
+            node,
+            from,
+            to,
+            stats,
+            session,
+        }) => log::run(&log::LogArgs {
+            file,
+            json,
+            node,
+            from,
+            to,
+            stats,
+            session,
         }),
         Some(Command::Prompt {
             scene,

@@ -50,6 +50,8 @@ pub struct RunArgs {
     pub robot: Option<PathBuf>,
     /// Worker threads (0 = all cores).
     pub jobs: usize,
+    /// Where to write each trial as a BehaviorTree.CPP `.btlog` (trial k of several: NAME-k.btlog).
+    pub btlog: Option<PathBuf>,
 }
 
 /// What answers from outside need besides the evaluator: the model and its prompts for `vlm`.
@@ -156,7 +158,7 @@ pub fn run(a: &RunArgs) -> i32 {
     let done = AtomicUsize::new(0);
     let results: Mutex<Vec<Result<TrialResult, String>>> = Mutex::new(Vec::new());
     let progress = std::io::stderr().is_terminal() && !a.json;
-    let keep_trace = a.trace.is_some();
+    let keep_trace = a.trace.is_some() || a.btlog.is_some();
     let person_gone = std::sync::atomic::AtomicBool::new(false);
     std::thread::scope(|s| {
         for _ in 0..jobs {
@@ -273,6 +275,20 @@ pub fn run(a: &RunArgs) -> i32 {
             return EXIT_UNREADABLE;
         }
     }
+    if let Some(path) = &a.btlog {
+        for t in &ok {
+            let file = btlog_path(path, t.trial, ok.len());
+            let written = trial_btlog(&loaded.tree, &scene, t.trace.as_deref().unwrap_or(""))
+                .and_then(|bytes| {
+                    crate::scene::write_atomic(&file, &bytes)
+                        .map_err(|e| format!("cannot write: {e}"))
+                });
+            if let Err(e) = written {
+                eprintln!("{}: {e}", file.display());
+                return EXIT_UNREADABLE;
+            }
+        }
+    }
     let all = ok.iter().all(TrialResult::all_met);
     if a.json {
         let t = totals(&experiment, &ok);
@@ -306,6 +322,51 @@ pub fn run(a: &RunArgs) -> i32 {
     } else {
         EXIT_FINDINGS
     }
+}
+
+/// The `.btlog` file of trial `trial` (1-based) of `trials`: `path` itself for one trial, else `NAME-k.EXT`.
+fn btlog_path(path: &Path, trial: usize, trials: usize) -> PathBuf {
+    if trials <= 1 {
+        return path.to_path_buf();
+    }
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let name = match path.extension() {
+        Some(ext) => format!("{stem}-{trial}.{}", ext.to_string_lossy()),
+        None => format!("{stem}-{trial}"),
+    };
+    path.with_file_name(name)
+}
+
+/// One trial's run trace (JSON lines) as a `.btlog`: the executor's events, ports named after the scene's
+/// action definitions, times in simulated seconds, the first timestamp now.
+fn trial_btlog(tree: &crate::tree::Tree, scene: &Scene, trace: &str) -> Result<Vec<u8>, String> {
+    let mut events = Vec::new();
+    for line in trace.lines() {
+        let v: serde_json::Value = match serde_json::from_str(line) {
+            Ok(v) => v,
+            Err(_) => continue,
+        };
+        if v["type"] == "event" {
+            let e: crate::exec::Event = serde_json::from_value(v)
+                .map_err(|e| format!("a trace event does not read back: {e}"))?;
+            events.push(e);
+        }
+    }
+    let ports = |leaf: &str| -> Option<Vec<String>> {
+        let d = scene.actions.get(leaf)?;
+        Some(d.args.iter().map(|a| a.name.clone()).collect())
+    };
+    let opts = crate::format::btcpp::ExportOptions {
+        port_names: Some(&ports),
+        ..Default::default()
+    };
+    let now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_micros() as u64);
+    crate::btlog::sim_btlog(tree, &opts, &events, crate::sim::TICK_DT, now)
 }
 
 /// The start of the error when the person answering in the terminal is gone (standard input closed).
