@@ -227,11 +227,59 @@ pub fn perception(data: &[u8]) {
     let _ = crate::sim::Scripted::from_json_str(&text);
 }
 
+/// A BehaviorTree.CPP FileLogger2 `.btlog` file (either layout): read, statistics and filters, then written
+/// back in the current layout from the transitions read, which must read back as the same log.
+pub fn btlog(data: &[u8]) {
+    use crate::btlog::{read_btlog, write_btlog, LogSource};
+    let Ok(log) = read_btlog(data) else {
+        return;
+    };
+    let _ = log.stats(None, None, None);
+    let mid = log.end() / 2.0;
+    let _ = log.stats(Some("a"), Some(mid), Some(mid));
+    let _ = log.filter(Some("/"), Some(0.0), Some(mid)).count();
+    let _ = log.transitions.first().map(|t| t.to_json_line());
+    let records = log
+        .transitions
+        .iter()
+        .map(|t| ((t.t * 1e6).round() as u64, t.uid, t.to));
+    let written = write_btlog(&log.xml, log.start_us as u64, records)
+        .unwrap_or_else(|e| panic!("a log read does not write back: {e}"));
+    let back =
+        read_btlog(&written).unwrap_or_else(|e| panic!("a written log does not read back: {e}"));
+    assert_eq!(back.source, LogSource::FileLogger2);
+    assert_eq!(back.nodes, log.nodes, "log round trip changed the nodes");
+    assert_eq!(
+        back.transitions, log.transitions,
+        "log round trip changed the transitions"
+    );
+    assert_eq!(back.start_us, log.start_us);
+    assert!(back.truncated.is_none());
+}
+
+/// A BehaviorTree.CPP SqliteLogger `.db3` database (any bytes; those that do not start with SQLite's header
+/// get it put in front, so the fuzzer reaches SQLite's page reading): every session read, statistics of each.
+pub fn db3(data: &[u8]) {
+    let owned;
+    let bytes = if data.starts_with(crate::btlog::SQLITE_MAGIC) {
+        data
+    } else {
+        owned = [crate::btlog::SQLITE_MAGIC.as_slice(), data].concat();
+        &owned
+    };
+    if let Ok(logs) = crate::btlog::read(bytes) {
+        for log in &logs {
+            let _ = log.stats(None, None, None);
+            let _ = log.filter(None, Some(0.0), None).count();
+        }
+    }
+}
+
 /// An entry function: takes any bytes, returns only when they are handled.
 pub type Entry = fn(&[u8]);
 
 /// Every entry, by the name of its fuzz target (and corpus folder).
-pub const TARGETS: [(&str, Entry); 12] = [
+pub const TARGETS: [(&str, Entry); 14] = [
     ("mdsl", mdsl),
     ("json_tree", json_tree),
     ("btcpp", btcpp),
@@ -244,4 +292,6 @@ pub const TARGETS: [(&str, Entry); 12] = [
     ("model", model),
     ("experiment", experiment),
     ("perception", perception),
+    ("btlog", btlog),
+    ("db3", db3),
 ];

@@ -11,6 +11,8 @@ Run from the repository root after `cargo build` (it converts trees with target/
 import glob
 import hashlib
 import json
+import sqlite3
+import struct
 import os
 import re
 import subprocess
@@ -153,6 +155,40 @@ def main():
              {"type": "step", "tick": 3, "root": "failed", "error": {"instance": 3, "message": "boom"}}]
     put("trace", "\n".join(json.dumps(l, separators=(",", ":")) for l in lines) + "\n")
     put("trace", "\n".join(json.dumps(l) for l in lines[:5]) + "\n\n")
+    # BehaviorTree.CPP logs (app/btlog): a simulated cafe run written by `run --btlog`, a small current-format
+    # file, the same in BT.CPP 4.2's packed layout, and a small SqliteLogger database with two sessions.
+    with tempfile.TemporaryDirectory() as tmp:
+        log = os.path.join(tmp, "cafe.btlog")
+        r = subprocess.run([BT, "run", "--scene", os.path.join(ROOT, "scenes/cafe"), "--tree",
+                            os.path.join(ROOT, "scenes/cafe/trees/clear_cups.mdsl"), "--btlog", log],
+                           capture_output=True)
+        if os.path.exists(log):
+            put("btlog", read(log))
+    xml = ('<root BTCPP_format="4"><BehaviorTree ID="Main" _fullpath=""><Sequence name="seq" _uid="1">'
+           '<Act name="a" _uid="2"/><SubTree ID="S" _fullpath="sub" _uid="3"/></Sequence></BehaviorTree>'
+           '<BehaviorTree ID="S" _fullpath="sub"><Act _uid="4"/></BehaviorTree></root>').encode()
+    recs = [(0, 1, 1), (10, 2, 1), (2000, 2, 2), (2001, 3, 1), (2002, 4, 3), (2003, 3, 3), (2004, 1, 3)]
+    head = struct.pack("<I", len(xml)) + xml + struct.pack("<Q", 1700000000000000)
+    put("btlog", b"BTCPP4-FileLogger2\x01" + head
+        + b"".join(struct.pack("<Q", us)[:6] + struct.pack("<HB", uid, st) for us, uid, st in recs))
+    put("btlog", head + b"".join(struct.pack("<Q", us | uid << 45 | st << 61) for us, uid, st in recs))
+    with tempfile.TemporaryDirectory() as tmp:
+        path = os.path.join(tmp, "small.db3")
+        db = sqlite3.connect(path)
+        db.execute("PRAGMA page_size=512")
+        db.execute("CREATE TABLE Transitions (timestamp INTEGER PRIMARY KEY NOT NULL, session_id INTEGER NOT NULL, "
+                   "node_uid INTEGER NOT NULL, duration INTEGER, state INTEGER NOT NULL,extra_data VARCHAR );")
+        db.execute("CREATE TABLE Nodes (session_id INTEGER NOT NULL, fullpath VARCHAR, node_uid INTEGER NOT NULL );")
+        db.execute("CREATE TABLE Definitions (session_id INTEGER PRIMARY KEY AUTOINCREMENT, date TEXT NOT NULL,"
+                   "xml_tree TEXT NOT NULL);")
+        for sid in (1, 2):
+            db.execute("INSERT INTO Definitions (date, xml_tree) VALUES (datetime('now','localtime'),?)", (xml.decode(),))
+            db.execute("INSERT INTO Nodes VALUES (?, 'sub/Act::4', 4)", (sid,))
+            for us, uid, st in recs:
+                db.execute("INSERT INTO Transitions VALUES (?, ?, ?, 0, ?, '')", (sid * 10**7 + us, sid, uid, st))
+        db.commit()
+        db.close()
+        put("db3", read(path))
     # Perception scripts.
     put("perception", '{"the cup contains liquid": [true, false], "there are no cups on the table": [false, true]}')
     put("perception", '{"the cup contains liquid": ["yes"]}')

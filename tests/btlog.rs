@@ -780,9 +780,8 @@ fn malformed_logs_are_errors_naming_the_byte_never_panics() {
             assert_eq!(e.offset, Some(*o), "{what}: {e}");
             assert!(e.message.contains(&format!("byte {o}")), "{what}: {e}");
         }
-        if e.offset.is_some() && offset.is_none() {
+        if let (Some(o), None) = (e.offset, offset) {
             // Inside the XML: the offset is in the XML's bytes.
-            let o = e.offset.unwrap();
             assert!((23..xml_end).contains(&o), "{what}: {e}");
         }
         std::fs::write(&f, bytes).unwrap();
@@ -817,7 +816,10 @@ fn malformed_logs_are_errors_naming_the_byte_never_panics() {
     for n in (0..b.len()).filter(|n| *n < 64 || *n >= xml_end - 64 || n % 13 == 0) {
         match read_btlog(&b[..n]) {
             Ok(l) => {
-                assert!(n >= records_at && (l.truncated.is_some() == ((n - records_at) % 9 != 0)))
+                assert!(
+                    n >= records_at
+                        && (l.truncated.is_some() != (n - records_at).is_multiple_of(9))
+                )
             }
             Err(e) => assert!(n < records_at, "prefix {n}: {e}"),
         }
