@@ -572,6 +572,13 @@ fn a_simulated_cafe_run_written_with_run_btlog_reads_back_as_its_trace() {
         read.start_us > 1_600_000_000_000_000,
         "the first timestamp is now"
     );
+    // Without subtrees the log's XML is one the project's BT.CPP reader imports: the same tree.
+    let back = bt_builder::format::btcpp::import(&read.xml).expect("the log's XML imports");
+    let original =
+        bt_builder::format::read_tree_file(Path::new("scenes/cafe/trees/clear_cups.mdsl"))
+            .unwrap()
+            .tree;
+    assert!(back.same_structure(&original), "{}", read.xml);
 
     // Several trials: one file each.
     let many = d.join("many.btlog");
@@ -629,6 +636,13 @@ fn the_layout_expands_subtrees_as_btcpp_does() {
         ]
     );
     assert_eq!(btlog::nodes_from_xml(&layout.xml).unwrap(), layout.nodes);
+    // A subtree used twice is written twice, as BT.CPP does, which the project's reader refuses.
+    let e = bt_builder::format::btcpp::import(&layout.xml).unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("two <BehaviorTree> elements have the ID 'Fetch'"),
+        "{e}"
+    );
     assert_eq!(layout.xml.matches("<BehaviorTree ID=\"Fetch\"").count(), 2);
     let exec =
         bt_builder::exec::Executor::new(&tree, bt_builder::exec::Options::seeded(0)).unwrap();
