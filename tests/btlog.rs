@@ -849,3 +849,73 @@ fn malformed_logs_are_errors_naming_the_byte_never_panics() {
         let _ = btlog::read(&v);
     }
 }
+
+/// The uids, paths, types and parents `run --btlog` writes are the ones the real BehaviorTree.CPP gives the
+/// same exported tree: BT.CPP loads the export (`tests/btcpp/btcpp_layout.py`) and its own FileLogger writes
+/// the tree, which is read here and compared node by node.
+#[test]
+fn the_layout_numbers_nodes_as_the_real_btcpp_does() {
+    let cafe = std::fs::read_to_string("scenes/cafe/trees/clear_cups.mdsl").unwrap();
+    let cases: [(&str, &[&str], &[&str]); 3] = [
+        (
+            &cafe,
+            &["GoalCheck", "PickUp", "PourIntoBucket", "ThrowAway"],
+            &["VisualCheck"],
+        ),
+        (
+            r#"root { sequence { branch [Fetch] branch [Fetch] wait } }
+               root [Fetch] { sequence { action [Go] branch [Grab] } }
+               root [Grab] { action [Close] }"#,
+            &["Go", "Close"],
+            &[],
+        ),
+        (
+            r#"root { selector { all { action [A] flip { condition [C] } } repeat [3] { succeed { action [B] } }
+                 wait [5] fail { branch [S] } } }
+               root [S] { retry [2] { sequence { condition [C] action [A] } } }"#,
+            &["A", "B"],
+            &["C"],
+        ),
+    ];
+    let opts = ExportOptions {
+        omit_ports: true,
+        ..Default::default()
+    };
+    for (k, (text, actions, conditions)) in cases.iter().enumerate() {
+        let tree = mdsl::parse(text).unwrap();
+        let layout = LogLayout::new(&tree, &opts).unwrap();
+        let xml = bt_builder::format::btcpp::export_with(&tree, &opts).unwrap();
+        let out = dir().join(format!("layout-{k}.btlog"));
+        let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/btcpp/btcpp_layout.py");
+        let mut child = Command::new(python())
+            .arg(script)
+            .arg(&out)
+            .stdin(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        {
+            use std::io::Write;
+            let case = json!({"xml": xml, "actions": actions, "conditions": conditions});
+            child
+                .stdin
+                .take()
+                .unwrap()
+                .write_all(case.to_string().as_bytes())
+                .unwrap();
+        }
+        let o = child.wait_with_output().unwrap();
+        assert!(
+            o.status.success(),
+            "case {k}: {}\n{xml}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let theirs = read_btlog(&std::fs::read(&out).unwrap()).unwrap();
+        assert!(theirs.nodes.len() >= 13, "case {k}");
+        assert_eq!(
+            layout.nodes, theirs.nodes,
+            "case {k}:\nours:\n{}\nBT.CPP's:\n{}",
+            layout.xml, theirs.xml
+        );
+    }
+}
