@@ -201,6 +201,9 @@ fn every_transition_of_a_real_btcpp_file_logger_reads_back() {
         Some(27),
         "a subtree's first node hangs under its SubTree node"
     );
+    // BT.CPP 4.8 skips `_skipIf` nodes without a status change: in the tree, never in the log.
+    assert!(log.nodes.iter().any(|n| n.path == "w_skip"));
+    assert!(!lines.iter().any(|l| l["path"] == json!("w_skip")));
     // Times never go back; the root ends as the script saw it.
     assert!(lines
         .windows(2)
@@ -803,6 +806,10 @@ fn malformed_logs_are_errors_naming_the_byte_never_panics() {
         assert_eq!(o.status.code(), Some(2), "{what}: {}", out(&o));
         assert!(out(&o).contains(want), "{what}: {}", out(&o));
     }
+
+    let o = bt(&["log", dir().join("no-such.btlog").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(out(&o).contains("cannot read"), "{}", out(&o));
 
     // A cut last record: the whole records before it are kept, and the cut is reported.
     let full = read_btlog(b).unwrap();
