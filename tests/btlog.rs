@@ -583,6 +583,35 @@ fn a_simulated_cafe_run_written_with_run_btlog_reads_back_as_its_trace() {
             .tree;
     assert!(back.same_structure(&original), "{}", read.xml);
 
+    // A tree BT.CPP cannot express: refused before any trial runs (exit 1, as `convert` refuses it).
+    let par = d.join("parallel.mdsl");
+    std::fs::write(
+        &par,
+        r#"root { parallel { action [PickUp, "cup", "table", "table_area"] } }"#,
+    )
+    .unwrap();
+    let refused = d.join("refused.btlog");
+    let o = bt(&[
+        "run",
+        "--scene",
+        "scenes/cafe",
+        "--tree",
+        par.to_str().unwrap(),
+        "--btlog",
+        refused.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", out(&o));
+    assert!(
+        out(&o).contains("--btlog") && out(&o).contains("parallel"),
+        "{}",
+        out(&o)
+    );
+    assert!(!refused.exists());
+    assert!(
+        !String::from_utf8_lossy(&o.stdout).contains("Trial"),
+        "no trial ran"
+    );
+
     // Several trials: one file each.
     let many = d.join("many.btlog");
     let o = bt(&[

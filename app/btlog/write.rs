@@ -308,9 +308,7 @@ pub fn write_btlog(
     Ok(out)
 }
 
-/// A simulated run's executor events as a `.btlog`: the events of tick k are at `(k - 1) * tick_dt`
-/// seconds (the simulated time when that tick began), one record per uid mirroring the event's instance
-/// ([`LogLayout`]), its status [`status_of_state`] of the new state.
+/// A simulated run's executor events as a `.btlog` ([`LogLayout::new`], then [`LogLayout::write_events`]).
 pub fn sim_btlog(
     tree: &Tree,
     opts: &ExportOptions<'_>,
@@ -318,15 +316,28 @@ pub fn sim_btlog(
     tick_dt: f64,
     start_us: u64,
 ) -> Result<Vec<u8>, String> {
-    let layout = LogLayout::new(tree, opts)?;
-    let mut records = Vec::with_capacity(events.len());
-    for e in events {
-        let us = (e.tick.saturating_sub(1) as f64 * tick_dt * 1e6)
-            .round()
-            .max(0.0) as u64;
-        for &uid in layout.uids_of(e.instance) {
-            records.push((us, uid, status_of_state(e.to)));
+    LogLayout::new(tree, opts)?.write_events(events, tick_dt, start_us)
+}
+
+impl LogLayout {
+    /// The executor's events as a `.btlog` of this layout: the events of tick k are at `(k - 1) * tick_dt`
+    /// seconds (in a simulated run, the simulated time when that tick began), one record per uid mirroring
+    /// the event's instance ([`LogLayout::uids_of`]), its status [`status_of_state`] of the new state.
+    pub fn write_events(
+        &self,
+        events: &[Event],
+        tick_dt: f64,
+        start_us: u64,
+    ) -> Result<Vec<u8>, String> {
+        let mut records = Vec::with_capacity(events.len());
+        for e in events {
+            let us = (e.tick.saturating_sub(1) as f64 * tick_dt * 1e6)
+                .round()
+                .max(0.0) as u64;
+            for &uid in self.uids_of(e.instance) {
+                records.push((us, uid, status_of_state(e.to)));
+            }
         }
+        write_btlog(&self.xml, start_us, records)
     }
-    write_btlog(&layout.xml, start_us, records)
 }

@@ -142,6 +142,17 @@ pub fn run(a: &RunArgs) -> i32 {
     for f in &findings {
         eprintln!("{}:{f}", a.tree.display());
     }
+    // --btlog needs a BT.CPP export of the tree: refused before any trial runs, as `convert` refuses it.
+    let layout = match &a.btlog {
+        Some(path) => match btlog_layout(&loaded.tree, &scene) {
+            Ok(l) => Some(l),
+            Err(e) => {
+                eprintln!("{}: --btlog {}: {e}", a.tree.display(), path.display());
+                return EXIT_FINDINGS;
+            }
+        },
+        None => None,
+    };
     let trials = a.trials.max(1);
     // One person answers one question at a time.
     let jobs = if matches!(outside, Outside::Ask) {
@@ -275,14 +286,12 @@ pub fn run(a: &RunArgs) -> i32 {
             return EXIT_UNREADABLE;
         }
     }
-    if let Some(path) = &a.btlog {
+    if let (Some(path), Some(layout)) = (&a.btlog, &layout) {
         for t in &ok {
             let file = btlog_path(path, t.trial, ok.len());
-            let written = trial_btlog(&loaded.tree, &scene, t.trace.as_deref().unwrap_or(""))
-                .and_then(|bytes| {
-                    crate::scene::write_atomic(&file, &bytes)
-                        .map_err(|e| format!("cannot write: {e}"))
-                });
+            let written = trial_btlog(layout, t.trace.as_deref().unwrap_or("")).and_then(|bytes| {
+                crate::scene::write_atomic(&file, &bytes).map_err(|e| format!("cannot write: {e}"))
+            });
             if let Err(e) = written {
                 eprintln!("{}: {e}", file.display());
                 return EXIT_UNREADABLE;
@@ -340,9 +349,25 @@ fn btlog_path(path: &Path, trial: usize, trials: usize) -> PathBuf {
     path.with_file_name(name)
 }
 
-/// One trial's run trace (JSON lines) as a `.btlog`: the executor's events, ports named after the scene's
-/// action definitions, times in simulated seconds, the first timestamp now.
-fn trial_btlog(tree: &crate::tree::Tree, scene: &Scene, trace: &str) -> Result<Vec<u8>, String> {
+/// The layout of `tree` for `--btlog`: BT.CPP ports named after the scene's action definitions.
+fn btlog_layout(
+    tree: &crate::tree::Tree,
+    scene: &Scene,
+) -> Result<crate::btlog::LogLayout, String> {
+    let ports = |leaf: &str| -> Option<Vec<String>> {
+        let d = scene.actions.get(leaf)?;
+        Some(d.args.iter().map(|a| a.name.clone()).collect())
+    };
+    let opts = crate::format::btcpp::ExportOptions {
+        port_names: Some(&ports),
+        ..Default::default()
+    };
+    crate::btlog::LogLayout::new(tree, &opts)
+}
+
+/// One trial's run trace (JSON lines) as a `.btlog`: the executor's events, times in simulated seconds,
+/// the first timestamp now.
+fn trial_btlog(layout: &crate::btlog::LogLayout, trace: &str) -> Result<Vec<u8>, String> {
     let mut events = Vec::new();
     for line in trace.lines() {
         let v: serde_json::Value = match serde_json::from_str(line) {
@@ -355,18 +380,10 @@ fn trial_btlog(tree: &crate::tree::Tree, scene: &Scene, trace: &str) -> Result<V
             events.push(e);
         }
     }
-    let ports = |leaf: &str| -> Option<Vec<String>> {
-        let d = scene.actions.get(leaf)?;
-        Some(d.args.iter().map(|a| a.name.clone()).collect())
-    };
-    let opts = crate::format::btcpp::ExportOptions {
-        port_names: Some(&ports),
-        ..Default::default()
-    };
     let now = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0, |d| d.as_micros() as u64);
-    crate::btlog::sim_btlog(tree, &opts, &events, crate::sim::TICK_DT, now)
+    layout.write_events(&events, crate::sim::TICK_DT, now)
 }
 
 /// The start of the error when the person answering in the terminal is gone (standard input closed).
