@@ -583,6 +583,24 @@ fn a_simulated_cafe_run_written_with_run_btlog_reads_back_as_its_trace() {
             .tree;
     assert!(back.same_structure(&original), "{}", read.xml);
 
+    // The library on a SimRun directly (what the app has) writes the same transitions.
+    let scene = bt_builder::scene::Scene::load_dir("scenes/cafe").unwrap();
+    let setup =
+        bt_builder::sim::Setup::with_cafe_bot(scene.environment.clone(), scene.actions.clone())
+            .unwrap();
+    let perception = bt_builder::sim::PerceptionSpec::Truth.build(&scene.environment, 4);
+    let mut run = bt_builder::sim::SimRun::new(&setup, &original, perception, 4).unwrap();
+    run.run_to_end(20_000);
+    let direct = btlog::sim_btlog(
+        &original,
+        &ExportOptions::default(),
+        run.exec_events(),
+        bt_builder::sim::TICK_DT,
+        read.start_us as u64,
+    )
+    .unwrap();
+    assert_eq!(read_btlog(&direct).unwrap().transitions, read.transitions);
+
     // A tree BT.CPP cannot express: refused before any trial runs (exit 1, as `convert` refuses it).
     let par = d.join("parallel.mdsl");
     std::fs::write(
