@@ -17,7 +17,7 @@
 //! - [`LogLayout`] and [`write_btlog`] write a run of this project's executor as a current-format `.btlog`;
 //!   [`sim_btlog`] does it for the events of a simulated run.
 //!
-//! Malformed input is an [`LogError`] naming the byte offset (or the SQLite session), never a panic; a file
+//! Malformed input is a [`LogError`] naming the byte offset (or the SQLite session), never a panic; a file
 //! whose last record is cut (a logger still writing, a copy cut short) reads with the whole records before
 //! it kept and the cut reported in [`BtLog::truncated`].
 
