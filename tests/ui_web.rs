@@ -92,12 +92,19 @@ fn ui_web_a_demo_link_picks_scene_tree_speed_and_starts_playback() {
     assert_eq!(a.run_state().unwrap().speed, 16.0);
     assert_eq!(a.run_state().unwrap().seed, 3);
 
+    // A link that opens a scene and plays it, without a seed: the run that plays is the new tree's.
+    let problems = a.apply_query("?scene=wipe&tree=wipe_table&autoplay=1");
+    assert!(problems.is_empty(), "{problems:?}");
+    let s = a.run_summary();
+    assert_eq!(s.scene, "wipe");
+    assert!(s.playing, "autoplay plays the opened tree");
+
     let problems = a.apply_query("scene=moon&bogus=1");
     assert_eq!(problems.len(), 2, "{problems:?}");
     assert!(a.core().status().contains("moon"), "{}", a.core().status());
     assert_eq!(
         a.run_summary().scene,
-        "coffee",
+        "wipe",
         "a bad link leaves the scene"
     );
 

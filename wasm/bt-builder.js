@@ -58,6 +58,8 @@ function wrap(h) {
     setSpeed: (speed) => h.setSpeed(speed),
     /** The run's state: root, tick, nodes with their states, status, backend, first_frame_ms, ... */
     state: () => h.state(),
+    /** Where the last frame drew each panel and graph node (physical pixels): `{window, panels, nodes}`. */
+    layout: () => h.layout(),
     /** Milliseconds from the start of page load to the first painted frame, or null. */
     firstFrameMs: () => h.firstFrameMs() ?? null,
     /** Whether the app panicked (it stops then), and the message. */

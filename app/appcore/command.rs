@@ -202,6 +202,8 @@ impl AppCore {
     }
 
     fn apply_inner(&mut self, cmd: Command) -> Result<(), String> {
+        // Every command acts on derived state that is up to date (a run of the current tree).
+        self.sync();
         match cmd {
             Command::OpenDemo => self.guarded(Pending::Demo),
             Command::OpenPath(p) => self.guarded(Pending::Open(p)),

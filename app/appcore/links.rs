@@ -233,6 +233,7 @@ impl AppCore {
     /// Runs `n` ticks now (stopping early when the run ends or waits for a visual check) and pauses
     /// playback; returns the last tick.
     pub(super) fn step_ticks(&mut self, n: u32) -> u64 {
+        self.sync();
         if let Some(r) = &mut self.run {
             r.playing = false;
             r.cursor = r.frames.len() - 1;
@@ -249,6 +250,8 @@ impl AppCore {
 
     /// Starts playback (from the start again when the run has ended), or pauses it.
     pub(super) fn set_playing(&mut self, on: bool) {
+        // Play the run of the tree as it is now (an edit earlier in the same command starts a new one).
+        self.sync();
         if on && self.run.as_ref().is_some_and(|r| r.finished()) {
             self.reset_run();
         }

@@ -40,7 +40,8 @@ impl AppCore {
         if self.chat.visual_error.is_some() {
             return;
         }
-        if let Some(r) = &mut self.run {
+        let vlm = crate::appcore::PerceptionKind::Vlm;
+        if let Some(r) = self.run.as_mut().filter(|r| r.perception == vlm) {
             r.limits.max_model_calls = self.chat.settings.max_model_calls;
             if let Some(l) = r.limit_reached() {
                 if r.run.waiting().is_some() {
@@ -51,7 +52,13 @@ impl AppCore {
                 return;
             }
         }
-        let Some(pending) = self.run.as_ref().and_then(|r| r.run.waiting().cloned()) else {
+        // Only a VLM run asks the model; "ask me" waits for the person (see `appcore::ask`).
+        let Some(pending) = self
+            .run
+            .as_ref()
+            .filter(|r| r.perception == vlm)
+            .and_then(|r| r.run.waiting().cloned())
+        else {
             return;
         };
         let provider = match self.chat.provider() {
