@@ -256,3 +256,79 @@ fn undo_and_redo_walk_tree_and_scene_edits_in_the_order_they_were_made() {
     assert!(c.document().text.contains("wait [7]"));
     assert!(!c.can_redo());
 }
+
+/// A real BehaviorTree.CPP 4.8 FileLogger2 file kept in the fuzz corpus (a 42-node tree ticked to the
+/// end, written by tests/btcpp/log_btcpp.py through PyPI behaviortreepy).
+const REAL_BTLOG: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/fuzz/corpus/btlog/234e31ca1fd94b24ddd6d6132292f090828aa803"
+);
+
+#[test]
+fn a_btcpp_log_opens_for_replay_with_scrubbing_steps_filters_and_statistics() {
+    let mut c = core();
+    let bytes = std::fs::read(REAL_BTLOG).unwrap();
+    c.apply(Command::OpenFiles(vec![(
+        "robot.btlog".into(),
+        bytes.clone(),
+    )]))
+    .unwrap();
+    let v = c.log_view().expect("the log is open");
+    assert!(v.log().nodes.len() >= 30, "{}", v.log().nodes.len());
+    let n = v.log().transitions.len();
+    assert!(n > 50, "{n}");
+    // At the start every node is IDLE; stepping goes to the first transition's time.
+    assert!(v
+        .statuses()
+        .iter()
+        .all(|(_, s)| *s == bt_builder::btlog::Status::Idle));
+    let first = v.log().transitions[0].clone();
+    c.apply(Command::LogStep(true)).unwrap();
+    let v = c.log_view().unwrap();
+    assert_eq!(v.cursor, first.t);
+    let s = v.statuses();
+    assert_eq!(
+        s.iter().find(|(u, _)| *u == first.uid).unwrap().1,
+        first.to,
+        "the node of the first transition has its new status"
+    );
+    // At the end the statuses are each node's last transition.
+    let end = v.log().end();
+    c.apply(Command::LogCursor(end + 10.0)).unwrap();
+    let v = c.log_view().unwrap();
+    assert_eq!(v.cursor, end, "the cursor stays inside the log");
+    for (uid, status) in v.statuses() {
+        if let Some(last) = v.log().transitions.iter().rev().find(|t| t.uid == uid) {
+            assert_eq!(status, last.to, "uid {uid}");
+        }
+    }
+    // A filter by a node's name and a time window narrows transitions and statistics alike.
+    let name = v.log().nodes[v.log().nodes.len() / 2].name.clone();
+    c.apply(Command::LogFilter {
+        node: name.clone(),
+        from: Some(0.0),
+        to: Some(end),
+    })
+    .unwrap();
+    let v = c.log_view().unwrap();
+    assert!(v.filtered().all(|t| t.path.contains(&name)));
+    assert!(v.filtered().count() < n);
+    let stats = v.stats();
+    assert!(!stats.is_empty() && stats.iter().all(|s| s.path.contains(&name)));
+    c.apply(Command::CloseLog).unwrap();
+    assert!(c.log_view().is_none());
+    // A cut file still opens with its whole records; garbage is refused with the reason.
+    c.apply(Command::OpenLog {
+        name: "cut.btlog".into(),
+        bytes: bytes[..bytes.len() - 4].to_vec(),
+    })
+    .unwrap();
+    assert!(c.log_view().unwrap().log().truncated.is_some());
+    let e = c
+        .apply(Command::OpenLog {
+            name: "junk.btlog".into(),
+            bytes: b"BTCPP4-FileLogger2\x01\xff\xff\xff\xff".to_vec(),
+        })
+        .unwrap_err();
+    assert!(e.contains("junk.btlog"), "{e}");
+}

@@ -217,3 +217,27 @@ fn the_session_autosaves_and_is_restored_on_the_next_launch() {
     std::env::remove_var("BT_BUILDER_SESSION");
     let _ = std::fs::remove_file(&path);
 }
+
+#[test]
+fn a_btcpp_log_opens_in_its_window_and_steps_through_transitions() {
+    use bt_builder::appcore::Command;
+    let bytes = std::fs::read(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/fuzz/corpus/btlog/234e31ca1fd94b24ddd6d6132292f090828aa803"
+    ))
+    .unwrap();
+    let mut h = crate::support::app::app_with(crate::support::app::no_session());
+    h.run_steps(2);
+    h.state_mut()
+        .send(Command::OpenFiles(vec![("robot.btlog".into(), bytes)]))
+        .unwrap();
+    h.run_steps(3);
+    assert!(h.query_by_label_contains("BehaviorTree.CPP log: robot.btlog").is_some());
+    let before = h.state().core().log_view().unwrap().cursor;
+    h.get_by_label("▶").click();
+    h.run_steps(2);
+    let after = h.state().core().log_view().unwrap().cursor;
+    assert!(after > before || after == 0.0 && before == 0.0, "{before} -> {after}");
+    let first = h.state().core().log_view().unwrap().log().transitions[0].t;
+    assert_eq!(after, first.max(before), "the cursor moved to the first transition");
+}

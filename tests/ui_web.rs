@@ -102,11 +102,7 @@ fn ui_web_a_demo_link_picks_scene_tree_speed_and_starts_playback() {
     let problems = a.apply_query("scene=moon&bogus=1");
     assert_eq!(problems.len(), 2, "{problems:?}");
     assert!(a.core().status().contains("moon"), "{}", a.core().status());
-    assert_eq!(
-        a.run_summary().scene,
-        "wipe",
-        "a bad link leaves the scene"
-    );
+    assert_eq!(a.run_summary().scene, "wipe", "a bad link leaves the scene");
 
     let o = AppCore::start_options_for_query("?scene=cookies&session=0");
     assert_eq!(

@@ -81,6 +81,30 @@ pub enum Command {
     },
     /// Opens files handed over as bytes: a tree, a scene's files, or a recording for the replay provider.
     OpenFiles(Vec<(String, Vec<u8>)>),
+    /// Opens a BehaviorTree.CPP log (`.btlog` or `.db3`) for replay in its own window.
+    OpenLog {
+        /// The file's name.
+        name: String,
+        /// Its bytes.
+        bytes: Vec<u8>,
+    },
+    /// Closes the log window.
+    CloseLog,
+    /// Shows the log at this time (seconds since its start).
+    LogCursor(f64),
+    /// Moves the log's cursor to the next (`true`) or previous filtered transition.
+    LogStep(bool),
+    /// Shows session `i` of the log (a `.db3` holds several).
+    LogSession(usize),
+    /// Filters the log's transitions and statistics by node path and time range.
+    LogFilter {
+        /// A part of the node's path (empty: every node).
+        node: String,
+        /// From this time on.
+        from: Option<f64>,
+        /// Up to this time.
+        to: Option<f64>,
+    },
     /// Saves the tree's MDSL text to a file (atomically).
     SaveTree(PathBuf),
     /// The tree's text was saved elsewhere (a browser download) under this name.
@@ -219,6 +243,48 @@ impl AppCore {
             Command::OpenTreeText { name, text } => self.open_tree_text(&name, &text)?,
             Command::OpenFiles(files) => {
                 self.open_files(files)?;
+            }
+            Command::OpenLog { name, bytes } => match super::LogView::open(&name, &bytes) {
+                Ok(v) => {
+                    self.status = format!(
+                        "Opened the log {name}: {} node(s), {} transition(s){}",
+                        v.log().nodes.len(),
+                        v.log().transitions.len(),
+                        if v.log().truncated.is_some() {
+                            " (its last record is cut; the whole records before it are shown)"
+                        } else {
+                            ""
+                        }
+                    );
+                    self.log_view = Some(v);
+                }
+                Err(e) => return self.fail(e),
+            },
+            Command::CloseLog => self.log_view = None,
+            Command::LogCursor(t) => {
+                if let Some(v) = &mut self.log_view {
+                    v.cursor = t.clamp(0.0, v.log().end());
+                }
+            }
+            Command::LogStep(forward) => {
+                if let Some(v) = &mut self.log_view {
+                    v.step(forward);
+                }
+            }
+            Command::LogSession(i) => {
+                if let Some(v) = &mut self.log_view {
+                    if i < v.sessions.len() {
+                        v.session = i;
+                        v.cursor = 0.0;
+                    }
+                }
+            }
+            Command::LogFilter { node, from, to } => {
+                if let Some(v) = &mut self.log_view {
+                    v.node_filter = node;
+                    v.from = from;
+                    v.to = to;
+                }
             }
             #[cfg(not(target_arch = "wasm32"))]
             Command::SaveTree(p) => self.save_tree_to(p)?,

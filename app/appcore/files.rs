@@ -43,6 +43,17 @@ fn remember_recording(name: &str, text: String) -> Result<String, String> {
     }
 }
 
+/// Whether `name` is a BehaviorTree.CPP log (`.btlog`, `.db3`) by its extension.
+pub(super) fn is_log_name(name: &str) -> bool {
+    let lower = name.to_ascii_lowercase();
+    lower.ends_with(".btlog") || lower.ends_with(".db3")
+}
+
+#[cfg(not(target_arch = "wasm32"))]
+fn is_log_file(p: &Path) -> bool {
+    is_log_name(&p.to_string_lossy())
+}
+
 /// Whether `p` is a scene file rather than a tree: a `.json5` node-definition file, or a `.json` file that
 /// reads as an environment ([`crate::scene::looks_like_environment`]).
 #[cfg(not(target_arch = "wasm32"))]
@@ -89,6 +100,14 @@ impl AppCore {
                         .map(Path::to_path_buf)
                         .unwrap_or_else(|| PathBuf::from("."));
                     self.open_scene(dir);
+                } else if is_log_file(&p) {
+                    match std::fs::read(&p) {
+                        Ok(bytes) => {
+                            let name = p.display().to_string();
+                            let _ = self.apply(super::Command::OpenLog { name, bytes });
+                        }
+                        Err(e) => self.status = format!("Could not read {}: {e}", p.display()),
+                    }
                 } else {
                     self.open_tree(p);
                 }
@@ -196,6 +215,23 @@ impl AppCore {
         let mut opened = false;
         let mut failed = false;
         for (name, bytes) in files {
+            if is_log_name(&name) {
+                match super::LogView::open(&name, &bytes) {
+                    Ok(v) => {
+                        notes.push(format!(
+                            "opened the log {name} ({} transition(s))",
+                            v.log().transitions.len()
+                        ));
+                        self.log_view = Some(v);
+                        opened = true;
+                    }
+                    Err(e) => {
+                        notes.push(e);
+                        failed = true;
+                    }
+                }
+                continue;
+            }
             let text = match String::from_utf8(bytes) {
                 Ok(t) => t,
                 Err(_) => {

@@ -14,6 +14,7 @@ mod command;
 mod document;
 mod files;
 mod links;
+mod logview;
 mod run_state;
 mod session;
 mod world_view;
@@ -23,6 +24,7 @@ pub use chat::{ChatSession, ChatState, Entry as ChatEntry, ModelSettings, Provid
 pub use command::{Command, TreeEdit};
 pub use document::{changed_between, Document};
 pub use links::{DemoLink, NodeSummary, RunSummary};
+pub use logview::LogView;
 pub use run_state::{Frame, PerceptionKind, RunState};
 pub use session::Session;
 #[cfg(target_arch = "wasm32")]
@@ -175,6 +177,8 @@ pub struct AppCore {
     scene_redo: Vec<crate::scene::Environment>,
     /// Counts documents opened (a new document has its own revisions).
     doc_gen: u64,
+    /// A BehaviorTree.CPP log opened for replay (its own window).
+    log_view: Option<LogView>,
     /// What the last demo link could not do.
     link_problems: Vec<String>,
     /// Bumped whenever the scene changes (opened, edited): the world is rebuilt.
@@ -270,6 +274,7 @@ impl AppCore {
             backends: Backends::default(),
             events: Vec::new(),
             link_problems: Vec::new(),
+            log_view: None,
             undo_kinds: Vec::new(),
             redo_kinds: Vec::new(),
             scene_undo: Vec::new(),
@@ -373,6 +378,11 @@ impl AppCore {
     /// Counts documents opened, to tell a new document's revisions from the old one's.
     fn doc_generation(&self) -> u64 {
         self.doc_gen
+    }
+
+    /// The BehaviorTree.CPP log opened for replay, if one is.
+    pub fn log_view(&self) -> Option<&LogView> {
+        self.log_view.as_ref()
     }
 
     /// Whether Ctrl+Z has something to undo (a tree or a scene change).

@@ -18,6 +18,7 @@ use std::path::PathBuf;
 enum DialogKind {
     OpenScene,
     OpenTree,
+    OpenLog,
     SaveTree,
 }
 
@@ -41,6 +42,7 @@ pub struct BtApp {
     text: TextPanel,
     scene_json: panels::SceneJson,
     chat: ChatPanel,
+    log_window: super::log_window::LogWindow,
     /// The "Evaluate" window (see `eval_panel.rs`).
     #[cfg(not(target_arch = "wasm32"))]
     eval: super::eval_panel::EvalPanel,
@@ -96,6 +98,7 @@ impl BtApp {
             left: LeftTab::Chat,
             text: TextPanel::default(),
             chat: ChatPanel::default(),
+            log_window: Default::default(),
             #[cfg(not(target_arch = "wasm32"))]
             eval: Default::default(),
             scene_editor: Default::default(),
@@ -262,6 +265,14 @@ impl BtApp {
                         ui.close();
                         self.dialog = Some(DialogKind::OpenTree);
                     }
+                    if ui
+                        .button("Open BehaviorTree.CPP log…")
+                        .on_hover_text("A FileLogger2 .btlog or SqliteLogger .db3 file: replay its transitions")
+                        .clicked()
+                    {
+                        ui.close();
+                        self.dialog = Some(DialogKind::OpenLog);
+                    }
                     if ui.button("Save tree").clicked() {
                         ui.close();
                         match core.document().tree_path.clone() {
@@ -418,6 +429,10 @@ impl BtApp {
                 DialogKind::OpenTree => rfd::FileDialog::new()
                     .set_title("Open a tree")
                     .add_filter("trees", &["mdsl", "json", "xml"])
+                    .pick_file(),
+                DialogKind::OpenLog => rfd::FileDialog::new()
+                    .set_title("Open a BehaviorTree.CPP log")
+                    .add_filter("BehaviorTree.CPP logs", &["btlog", "db3"])
                     .pick_file(),
                 DialogKind::SaveTree => rfd::FileDialog::new()
                     .set_title("Save the tree")
@@ -645,6 +660,7 @@ impl eframe::App for BtApp {
             }
         }
         self.discard_prompt(&ctx);
+        self.log_window.show(&ctx, &self.core, &mut self.queue);
         #[cfg(not(target_arch = "wasm32"))]
         {
             let chat = self.core.chat();

@@ -10,6 +10,7 @@ pub mod eval_panel;
 pub mod graph;
 mod highlight;
 mod inspector;
+mod log_window;
 mod panels;
 pub mod scene_editor;
 mod viewport;

@@ -1,0 +1,158 @@
+//! The window of a BehaviorTree.CPP log opened for replay ([`crate::appcore::LogView`]): the node table
+//! as a tree coloured by each node's status at the cursor, a time slider with step buttons, the filtered
+//! transitions (click one to go there) and per-node statistics (time spent RUNNING, counts per status).
+
+use crate::appcore::{AppCore, Command};
+use crate::btlog::Status;
+
+fn colour(s: Status) -> egui::Color32 {
+    match s {
+        Status::Idle => egui::Color32::GRAY,
+        Status::Running => egui::Color32::from_rgb(0xe0, 0xa0, 0x20),
+        Status::Success => egui::Color32::from_rgb(0x3c, 0xa0, 0x50),
+        Status::Failure => egui::Color32::from_rgb(0xe5, 0x48, 0x48),
+        Status::Skipped => egui::Color32::from_rgb(0x8a, 0x8a, 0xc8),
+    }
+}
+
+/// What the filter fields hold while typed (applied as one command when they change).
+#[derive(Default)]
+pub struct LogWindow {
+    node: String,
+    from: String,
+    to: String,
+}
+
+impl LogWindow {
+    /// Draws the window when a log is open; what the user does goes into `out`.
+    pub fn show(&mut self, ctx: &egui::Context, core: &AppCore, out: &mut Vec<Command>) {
+        let Some(v) = core.log_view() else {
+            return;
+        };
+        let log = v.log();
+        let mut open = true;
+        egui::Window::new(format!("BehaviorTree.CPP log: {}", v.name))
+            .id(egui::Id::new("btlog_window"))
+            .open(&mut open)
+            .default_size([560.0, 520.0])
+            .show(ctx, |ui| {
+                if v.sessions.len() > 1 {
+                    ui.horizontal(|ui| {
+                        ui.label("Session");
+                        for i in 0..v.sessions.len() {
+                            if ui.selectable_label(v.session == i, format!("{}", i + 1)).clicked() {
+                                out.push(Command::LogSession(i));
+                            }
+                        }
+                    });
+                }
+                if let Some(t) = &log.truncated {
+                    ui.colored_label(
+                        colour(Status::Failure),
+                        format!(
+                            "The last record is cut at byte {} ({} of {} bytes): the whole records before it are shown.",
+                            t.offset, t.bytes, t.record_len
+                        ),
+                    );
+                }
+                let end = log.end();
+                ui.horizontal(|ui| {
+                    if ui.button("◀").on_hover_text("Previous transition").clicked() {
+                        out.push(Command::LogStep(false));
+                    }
+                    if ui.button("▶").on_hover_text("Next transition").clicked() {
+                        out.push(Command::LogStep(true));
+                    }
+                    let mut t = v.cursor;
+                    ui.spacing_mut().slider_width = (ui.available_width() - 90.0).max(80.0);
+                    if ui
+                        .add(egui::Slider::new(&mut t, 0.0..=end.max(1e-6)).suffix(" s"))
+                        .changed()
+                    {
+                        out.push(Command::LogCursor(t));
+                    }
+                });
+                ui.horizontal(|ui| {
+                    ui.label("Node");
+                    let a = ui.add(egui::TextEdit::singleline(&mut self.node).desired_width(140.0).hint_text("path contains"));
+                    ui.label("from");
+                    let b = ui.add(egui::TextEdit::singleline(&mut self.from).desired_width(50.0).hint_text("s"));
+                    ui.label("to");
+                    let c = ui.add(egui::TextEdit::singleline(&mut self.to).desired_width(50.0).hint_text("s"));
+                    if a.changed() || b.changed() || c.changed() {
+                        out.push(Command::LogFilter {
+                            node: self.node.clone(),
+                            from: self.from.trim().parse().ok(),
+                            to: self.to.trim().parse().ok(),
+                        });
+                    }
+                });
+                ui.separator();
+                let statuses = v.statuses();
+                ui.columns(2, |cols| {
+                    cols[0].strong(format!("Nodes at {:.3} s", v.cursor));
+                    egui::ScrollArea::vertical().id_salt("btlog_nodes").max_height(300.0).show(&mut cols[0], |ui| {
+                        for n in &log.nodes {
+                            let depth = {
+                                let mut d = 0;
+                                let mut p = n.parent;
+                                while let Some(u) = p {
+                                    d += 1;
+                                    p = log.node(u).and_then(|x| x.parent);
+                                    if d > 64 {
+                                        break;
+                                    }
+                                }
+                                d
+                            };
+                            let s = statuses.iter().find(|(u, _)| *u == n.uid).map(|x| x.1).unwrap_or(Status::Idle);
+                            ui.horizontal(|ui| {
+                                ui.add_space(depth as f32 * 10.0);
+                                ui.colored_label(colour(s), "●");
+                                ui.label(format!("{} ({})", n.name, n.kind)).on_hover_text(format!("uid {} · {} · {}", n.uid, n.path, s.name()));
+                            });
+                        }
+                    });
+                    cols[1].strong("Transitions");
+                    egui::ScrollArea::vertical().id_salt("btlog_transitions").max_height(300.0).show(&mut cols[1], |ui| {
+                        for t in v.filtered().take(2000) {
+                            let text = format!("{:9.3}  {}  {} → {}", t.t, t.path, t.from.name(), t.to.name());
+                            let r = ui.add(
+                                egui::Label::new(egui::RichText::new(text).monospace().small().color(colour(t.to)))
+                                    .sense(egui::Sense::click()),
+                            );
+                            if r.clicked() {
+                                out.push(Command::LogCursor(t.t));
+                            }
+                        }
+                    });
+                });
+                ui.separator();
+                egui::CollapsingHeader::new("Statistics: time RUNNING and transitions per status")
+                    .id_salt("btlog_stats")
+                    .show(ui, |ui| {
+                        egui::ScrollArea::vertical().id_salt("btlog_stats_list").max_height(200.0).show(ui, |ui| {
+                            egui::Grid::new("btlog_stats_grid").striped(true).show(ui, |ui| {
+                                ui.strong("node");
+                                ui.strong("running s");
+                                for s in Status::ALL {
+                                    ui.strong(s.name());
+                                }
+                                ui.end_row();
+                                for st in v.stats() {
+                                    ui.label(&st.path);
+                                    ui.label(format!("{:.3}", st.running));
+                                    for s in Status::ALL {
+                                        ui.label(st.count(s).to_string());
+                                    }
+                                    ui.end_row();
+                                }
+                            });
+                        });
+                    });
+            });
+        if !open {
+            out.push(Command::CloseLog);
+        }
+    }
+}
