@@ -36,6 +36,7 @@ mod ui_chat;
 mod ui_eval;
 mod ui_graph;
 mod ui_layout;
+mod ui_scene3d;
 mod ui_web;
 mod verify;
 mod verify_paper;

@@ -253,10 +253,7 @@ impl AppCore {
             Command::SetEnvironment {
                 environment,
                 change,
-            } => {
-                self.set_environment(*environment);
-                self.status = format!("Scene: {change}; the world was rebuilt.");
-            }
+            } => self.set_environment_checked(*environment, &change)?,
             Command::ApplySceneJson(text) => self.apply_scene_json(&text)?,
             Command::SetPlaying(on) => self.set_playing(on),
             Command::StepTick => {
@@ -453,6 +450,45 @@ impl AppCore {
         }
         self.set_environment(env);
         self.status = "Scene updated; the world was rebuilt.".into();
+        Ok(())
+    }
+
+    /// A structured scene edit (the Scene tab, the viewport's gizmo): refused with the reason, changing
+    /// nothing, when it adds a validation error the scene did not have or the simulator cannot build the
+    /// world it gives (while it could build the old one).
+    fn set_environment_checked(&mut self, env: Environment, change: &str) -> Result<(), String> {
+        let errors = |e: &Environment| -> Vec<String> {
+            crate::scene::validate(e)
+                .into_iter()
+                .filter(|f| f.severity == Severity::Error)
+                .map(|f| format!("{}: {}", f.path, f.message))
+                .collect()
+        };
+        let before = errors(&self.doc.scene.environment);
+        let new: Vec<String> = errors(&env)
+            .into_iter()
+            .filter(|e| !before.contains(e))
+            .collect();
+        if !new.is_empty() {
+            let e = format!("Not applied ({change}): {}", new.join("; "));
+            self.status = e.clone();
+            return self.refuse_scene(e);
+        }
+        if self.setup.is_some() {
+            if let Err(e) = Setup::with_cafe_bot(env.clone(), self.doc.scene.actions.clone())
+                .and_then(|s| {
+                    crate::sim::World::build(&s.env, s.robot.clone(), &s.skills)
+                        .map(|_| ())
+                        .map_err(|e| e.0)
+                })
+            {
+                let e = format!("Not applied ({change}): the simulator cannot build it: {e}");
+                self.status = e.clone();
+                return self.refuse_scene(e);
+            }
+        }
+        self.set_environment(env);
+        self.status = format!("Scene: {change}; the world was rebuilt.");
         Ok(())
     }
 

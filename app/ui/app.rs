@@ -45,6 +45,9 @@ pub struct BtApp {
     #[cfg(not(target_arch = "wasm32"))]
     eval: super::eval_panel::EvalPanel,
     scene_editor: super::scene_editor::SceneEditorState,
+    /// The viewport's scene-authoring state (overlays, the gizmo's drag); the selection it shares with
+    /// the scene editor lives in `scene_editor.selection`.
+    scene_view: super::scene_view::SceneView,
     start: StartOptions,
     frames_drawn: u64,
     screenshot_requested: bool,
@@ -99,6 +102,7 @@ impl BtApp {
             #[cfg(not(target_arch = "wasm32"))]
             eval: Default::default(),
             scene_editor: Default::default(),
+            scene_view: Default::default(),
             start,
             frames_drawn: 0,
             screenshot_requested: false,
@@ -139,7 +143,10 @@ impl BtApp {
         let events = self.core.take_events();
         for e in &events {
             match e {
-                CoreEvent::DocumentReplaced => self.graph.select(None),
+                CoreEvent::DocumentReplaced => {
+                    self.graph.select(None);
+                    self.scene_editor.selection = Default::default();
+                }
                 CoreEvent::ShowChat => self.left = LeftTab::Chat,
                 CoreEvent::ChatDraft(text) => self.chat.input = text.clone(),
                 _ => {}
@@ -176,6 +183,27 @@ impl BtApp {
     /// The scene JSON being typed in the Scene tab (tests type here as a user would).
     pub fn scene_json_mut(&mut self) -> &mut String {
         self.scene_json.text_mut(&self.core)
+    }
+
+    /// The viewport's scene-authoring state: its toggles, and where the last frame drew things (tests
+    /// and the browser handle turn world points into screen points with it).
+    pub fn scene_view(&self) -> &super::scene_view::SceneView {
+        &self.scene_view
+    }
+
+    /// The viewport's scene-authoring state, to change its toggles.
+    pub fn scene_view_mut(&mut self) -> &mut super::scene_view::SceneView {
+        &mut self.scene_view
+    }
+
+    /// The scene selection shared by the Scene tab and the viewport.
+    pub fn scene_selection(&self) -> &super::scene_view::SceneSelection {
+        &self.scene_editor.selection
+    }
+
+    /// The viewport's orbit camera.
+    pub fn orbit_mut(&mut self) -> &mut Orbit {
+        &mut self.orbit
     }
 
     /// The "Evaluate" window's state (tests fill in its fields as a user would type them).
@@ -689,7 +717,19 @@ impl eframe::App for BtApp {
                 });
             egui::CentralPanel::no_frame().show(ui, |ui| {
                 note_panel(ui, "viewport", true);
-                panels::viewport(ui, &self.core, &mut self.orbit, self.has_gpu)
+                let seen = panels::viewport(
+                    ui,
+                    &self.core,
+                    &mut self.orbit,
+                    self.has_gpu,
+                    &mut self.scene_view,
+                    &mut self.scene_editor.selection,
+                    &mut self.queue,
+                );
+                if seen.picked {
+                    // A pick shows the item in the Scene tab.
+                    self.left = LeftTab::Scene;
+                }
             });
         });
         self.apply_queue();

@@ -12,6 +12,7 @@ mod highlight;
 mod inspector;
 mod panels;
 pub mod scene_editor;
+pub mod scene_view;
 mod viewport;
 #[cfg(target_arch = "wasm32")]
 pub(crate) mod web_browser;

@@ -5,6 +5,7 @@
 use super::graph::{GraphAction, GraphEditor, GraphInput};
 use super::highlight::{layout, Mark};
 use super::scene_editor::SceneEditorState;
+use super::scene_view::{SceneSelection, SceneView, ViewResult};
 use super::viewport::{self, Orbit};
 use crate::appcore::{AppCore, Command, TreeEdit};
 use crate::exec::State;
@@ -477,20 +478,26 @@ pub fn timeline(ui: &mut egui::Ui, core: &AppCore, out: &mut Vec<Command>) {
         });
 }
 
-pub fn viewport(ui: &mut egui::Ui, core: &AppCore, orbit: &mut Orbit, has_gpu: bool) {
+/// The 3D viewport: the run's world seen through the orbit camera with the scene-authoring layer
+/// ([`super::scene_view`]: picking, overlays, the gizmo) and the head camera's inset.
+#[allow(clippy::too_many_arguments)]
+pub fn viewport(
+    ui: &mut egui::Ui,
+    core: &AppCore,
+    orbit: &mut Orbit,
+    has_gpu: bool,
+    view: &mut SceneView,
+    sel: &mut SceneSelection,
+    out: &mut Vec<Command>,
+) -> ViewResult {
     let rect = ui.available_rect_before_wrap();
     let response = ui.allocate_rect(rect, egui::Sense::click_and_drag());
-    let pan =
-        response.dragged_by(egui::PointerButton::Secondary) || ui.input(|i| i.modifiers.shift);
-    let scroll = if response.hovered() {
-        ui.input(|i| i.smooth_scroll_delta.y)
-    } else {
-        0.0
-    };
-    if response.dragged() || scroll != 0.0 {
-        orbit.interact(response.drag_delta(), pan, scroll);
-    }
     let Some(r) = core.run() else {
+        let pan =
+            response.dragged_by(egui::PointerButton::Secondary) || ui.input(|i| i.modifiers.shift);
+        if response.dragged() {
+            orbit.interact(response.drag_delta(), pan, 0.0);
+        }
         ui.painter().text(
             rect.center(),
             egui::Align2::CENTER_CENTER,
@@ -498,22 +505,42 @@ pub fn viewport(ui: &mut egui::Ui, core: &AppCore, orbit: &mut Orbit, has_gpu: b
             egui::FontId::proportional(14.0),
             egui::Color32::LIGHT_RED,
         );
-        return;
+        return ViewResult::default();
     };
     let frame = r.shown();
     let world = r.run.world();
-    let scene: Arc<RenderScene> = Arc::new(scene_of_snapshot(
-        world,
-        &frame.snapshot,
-        frame.focus.as_deref(),
-    ));
-    viewport::paint(ui, rect, 1, scene.clone(), orbit.camera(), has_gpu);
     // The head camera inset, bottom right.
     let w = (rect.width() * 0.3).clamp(120.0, 360.0);
     let inset = egui::Rect::from_min_size(
         rect.right_bottom() - egui::vec2(w + 8.0, w * 0.75 + 8.0),
         egui::vec2(w, w * 0.75),
     );
+    let mut shown: Option<Arc<RenderScene>> = None;
+    let result = super::scene_view::show(
+        ui,
+        rect,
+        inset,
+        &response,
+        core,
+        orbit,
+        view,
+        sel,
+        out,
+        |ui, scene, camera| {
+            let scene = Arc::new(scene);
+            viewport::paint(ui, rect, 1, scene.clone(), camera, has_gpu);
+            shown = Some(scene);
+        },
+    );
+    // The inset shows the run as it is (without a drag's preview).
+    let scene: Arc<RenderScene> = match shown {
+        Some(s) if !view.dragging() => s,
+        _ => Arc::new(scene_of_snapshot(
+            world,
+            &frame.snapshot,
+            frame.focus.as_deref(),
+        )),
+    };
     viewport::paint(
         ui,
         inset,
@@ -537,13 +564,14 @@ pub fn viewport(ui: &mut egui::Ui, core: &AppCore, orbit: &mut Orbit, has_gpu: b
     );
     if let Some(f) = &frame.focus {
         ui.painter().text(
-            rect.left_top() + egui::vec2(8.0, 6.0),
-            egui::Align2::LEFT_TOP,
+            rect.left_bottom() + egui::vec2(8.0, -8.0),
+            egui::Align2::LEFT_BOTTOM,
             format!("target: {f}"),
             egui::FontId::proportional(13.0),
             egui::Color32::from_rgb(0xff, 0xa5, 0x20),
         );
     }
+    result
 }
 
 pub fn graph(

@@ -7,6 +7,7 @@
 //! poses are edited with drag values committed when the drag ends or the typed value is confirmed, so the
 //! world is rebuilt once per edit, not once per frame of a drag.
 
+use super::scene_view::{SceneItem, SceneSelection};
 use crate::scene::{self, Environment, ObjectState, SceneFinding, Severity};
 use serde_json::Value;
 use std::collections::HashMap;
@@ -26,6 +27,15 @@ pub enum Section {
 }
 
 impl Section {
+    /// The section an item of the scene is edited in.
+    pub fn of_item(item: &SceneItem) -> Section {
+        match item {
+            SceneItem::Location(_) => Section::Locations,
+            SceneItem::Instance(_) => Section::Objects,
+            SceneItem::Asset(_) => Section::Assets,
+        }
+    }
+
     /// The section a validation finding belongs to, from its JSON path (`$.semantic_map_locations.x`,
     /// `$.environment.asset_object_relations.table[0]`, `$.simulation.instances.cup_1.type`, ...); `None`
     /// for findings about the file as a whole.
@@ -76,6 +86,10 @@ pub struct SceneEditorState {
     new_hidden: HashMap<String, (String, String)>,
     /// The last refused edit: where and why.
     error: Option<(Section, String)>,
+    /// The selection shared with the 3D viewport: a pick there opens and scrolls to the item here.
+    pub selection: SceneSelection,
+    /// The selected item's row was drawn (and scrolled to) this frame.
+    revealed: bool,
 }
 
 impl SceneEditorState {
@@ -147,6 +161,7 @@ pub fn show(
 ) -> Option<String> {
     let findings = scene::validate(env);
     let mut edits = Edits::default();
+    state.revealed = false;
     {
         let env: &Environment = env;
         section(ui, state, &findings, Section::Locations, env, &mut edits);
@@ -154,6 +169,18 @@ pub fn show(
         section(ui, state, &findings, Section::Assets, env, &mut edits);
         if env.derives_world() {
             derived_world(ui, env, &mut edits);
+        }
+    }
+    // A pick in the viewport is revealed once its row was drawn (or at once when it is not in the file).
+    if state.selection.reveal {
+        let known = match &state.selection.item {
+            Some(SceneItem::Location(n)) => env.is_location(n),
+            Some(SceneItem::Asset(n)) => env.asset_names().contains(&n.as_str()),
+            Some(SceneItem::Instance(n)) => env.instance_names().contains(&n.as_str()),
+            None => false,
+        };
+        if state.revealed || !known {
+            state.selection.reveal = false;
         }
     }
     let mut done = Vec::new();
@@ -205,9 +232,12 @@ fn section(
             if mine.len() == 1 { "" } else { "s" }
         ));
     }
+    let reveal = state.selection.reveal
+        && state.selection.item.as_ref().map(Section::of_item) == Some(which);
     egui::CollapsingHeader::new(header)
         .id_salt(salt)
         .default_open(which == Section::Locations)
+        .open(reveal.then_some(true))
         .show(ui, |ui| {
             if let Some((s, e)) = &state.error {
                 if *s == which {
@@ -335,6 +365,25 @@ fn pose_editor(
     }
 }
 
+/// A selectable mark or name for `item`: highlighted while it is the shared selection, scrolled to when
+/// the viewport just picked it; clicking selects it (and outlines it in the 3D view).
+fn select_label(ui: &mut egui::Ui, state: &mut SceneEditorState, item: SceneItem, text: &str) {
+    let selected = state.selection.is(&item);
+    let r = ui.selectable_label(selected, text).on_hover_text(format!(
+        "Select {} {} (outlined in the 3D view, with a gizmo to move it)",
+        item.kind(),
+        item.name()
+    ));
+    if selected && state.selection.reveal {
+        r.scroll_to_me(Some(egui::Align::Center));
+        state.revealed = true;
+    }
+    if r.clicked() {
+        state.selection.item = if selected { None } else { Some(item) };
+        state.selection.reveal = false;
+    }
+}
+
 fn remove_button(ui: &mut egui::Ui, hover: String) -> bool {
     ui.small_button("✖").on_hover_text(hover).clicked()
 }
@@ -349,6 +398,7 @@ fn locations(
     for name in env.location_names() {
         ui.push_id(("location", name), |ui| {
             ui.horizontal(|ui| {
+                select_label(ui, state, SceneItem::Location(name.to_string()), "◎");
                 let key = format!("location:{name}");
                 if let Some(new) = name_field(ui, &mut state.names, &key, name, "Rename (Enter)") {
                     let old = name.to_string();
@@ -552,8 +602,7 @@ fn objects(ui: &mut egui::Ui, state: &mut SceneEditorState, env: &Environment, e
                 return;
             };
             ui.horizontal_wrapped(|ui| {
-                ui.strong(name)
-                    .on_hover_text("an instance of the simulation");
+                select_label(ui, state, SceneItem::Instance(name.to_string()), name);
                 let ty = inst.type_name.as_deref().unwrap_or("?");
                 egui::ComboBox::from_id_salt("type")
                     .selected_text(ty)
@@ -816,6 +865,7 @@ fn assets(ui: &mut egui::Ui, state: &mut SceneEditorState, env: &Environment, ed
     for a in env.asset_names() {
         ui.push_id(("asset", a), |ui| {
             ui.horizontal(|ui| {
+                select_label(ui, state, SceneItem::Asset(a.to_string()), "◎");
                 let key = format!("asset:{a}");
                 if let Some(new) = name_field(ui, &mut state.names, &key, a, "Rename (Enter)") {
                     let old = a.to_string();
