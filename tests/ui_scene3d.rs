@@ -392,3 +392,112 @@ fn a_scene_with_200_objects_picks_and_draws_with_every_overlay() {
         t.elapsed().as_secs_f64() * 1e3 / 5.0
     );
 }
+
+#[test]
+fn the_ring_turns_a_location_and_the_overlay_menu_has_the_toggles() {
+    let mut h = app();
+    // The footprint and the reach come from cafe_bot's URDF.
+    let reach = bt_builder::ui::scene_view::model::RobotReach::of(
+        h.state().run_state().unwrap().run.world(),
+    );
+    assert!((reach.footprint - 0.28).abs() < 1e-9, "{reach:?}");
+    assert!(reach.arm > 0.5 && reach.arm < 1.0, "{reach:?}");
+    println!(
+        "cafe_bot footprint {:.2} m, arm {:.3} m from the shoulder at {:?}",
+        reach.footprint, reach.arm, reach.shoulder
+    );
+    // Pick the bucket area's footprint (the robot stands elsewhere).
+    let loc = h
+        .state()
+        .document()
+        .scene
+        .environment
+        .location("bucket_area")
+        .unwrap()
+        .position
+        .unwrap();
+    let at = screen(&h, [loc[0] + 0.2, loc[1], 0.0]);
+    click(&mut h, at);
+    assert_eq!(
+        h.state().scene_selection().item,
+        Some(SceneItem::Location("bucket_area".into()))
+    );
+    let yaw0 = bt_builder::scene::yaw_of(
+        h.state()
+            .document()
+            .scene
+            .environment
+            .location("bucket_area")
+            .unwrap()
+            .orientation
+            .unwrap(),
+    );
+    // Drag a quarter turn around the ring's screen centre.
+    let c = h.state().scene_view().screen_of(loc).unwrap();
+    let grab = h
+        .state()
+        .scene_view()
+        .handle_pos(Handle::Yaw)
+        .expect("ring");
+    let v = grab - c;
+    let path: Vec<Pos2> = (0..=8)
+        .map(|k| {
+            let a = -(k as f32) / 8.0 * std::f32::consts::FRAC_PI_4;
+            c + egui::vec2(v.x * a.cos() - v.y * a.sin(), v.x * a.sin() + v.y * a.cos())
+        })
+        .collect();
+    h.event(Event::PointerMoved(path[0]));
+    h.run_steps(1);
+    button(&mut h, path[0], true);
+    h.run_steps(1);
+    for p in &path[1..] {
+        h.event(Event::PointerMoved(*p));
+        h.run_steps(1);
+    }
+    button(&mut h, path[8], false);
+    h.run_steps(3);
+    let q = h
+        .state()
+        .document()
+        .scene
+        .environment
+        .location("bucket_area")
+        .unwrap()
+        .orientation
+        .unwrap();
+    let yaw1 = bt_builder::scene::yaw_of(q);
+    assert!(bt_builder::scene::is_unit(q));
+    let turned = (yaw1 - yaw0 + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+        - std::f64::consts::PI;
+    // An eighth of a turn counter-clockwise on screen (seen from above) is +45° of yaw.
+    assert!(
+        (turned - std::f64::consts::FRAC_PI_4).abs() < 0.02,
+        "turned by {turned} rad"
+    );
+    assert_eq!(
+        h.state()
+            .document()
+            .scene
+            .environment
+            .location("bucket_area")
+            .unwrap()
+            .position
+            .unwrap(),
+        loc
+    );
+    // The overlay menu's toggles.
+    h.get_by_label("Overlays ▾").click();
+    h.run_steps(2);
+    for l in [
+        "Locations",
+        "Relations",
+        "Reach",
+        "Snap to surfaces",
+        "Snap to grid (5 cm, 15°)",
+    ] {
+        h.get_by_label(l);
+    }
+    h.get_by_label("Reach").click();
+    h.run_steps(2);
+    assert!(h.state().scene_view().overlays.reach);
+}

@@ -2,6 +2,10 @@
 //! at 1280x800 while a tree runs, against a baseline frame of a trivial egui UI measured in the same run.
 //!
 //! - CPU only (no GPU): the app with a 60-node and a 1,000-node tree running (goal: under 8 ms at 1,000).
+//! - CPU only, scene authoring: a cafe scene with 200 object instances, the Scene tab open (the picked
+//!   cup's Objects section expanded), every viewport overlay on (locations, relations, reach), a cup
+//!   selected (outline and gizmo) and the pointer hovering the viewport (a ray cast per frame); the run
+//!   paused (goal: under 16 ms).
 //! - With wgpu (Mesa's lavapipe here, a CPU Vulkan device): the app's whole frame rendered, the 3D
 //!   viewport and the head-camera inset included, on the cafe demo while it runs.
 //!
@@ -94,6 +98,83 @@ fn gpu_frames(frames: usize) -> Result<(f64, f64, String), String> {
     Ok((m, p, format!("{}x{}", first.width(), first.height())))
 }
 
+/// The cafe environment `cafe` (JSON) with `n` small cups in a grid on the table.
+fn many_cups(cafe: &str, n: usize) -> String {
+    let mut v: serde_json::Value = serde_json::from_str(cafe).expect("cafe JSON");
+    let instances = v["simulation"]["instances"]
+        .as_object_mut()
+        .expect("instances");
+    let cup = instances["cup_2"].clone();
+    instances.clear();
+    for k in 0..n {
+        let mut c = cup.clone();
+        let (i, j) = ((k % 20) as f64, (k / 20) as f64);
+        c["position"] = serde_json::json!([0.58 + 0.025 * j, -0.27 + 0.0245 * i, 0.75]);
+        c["size"] = serde_json::json!([0.02, 0.02, 0.05]);
+        instances.insert(format!("cup_{}", k + 1), c);
+    }
+    v.to_string()
+}
+
+/// Median and 95th percentile of app frames (CPU only) authoring a scene of 200 instances: the Scene
+/// tab open, every overlay on, a cup selected, the pointer over the viewport.
+fn scene_frames(frames: usize) -> Result<(f64, f64), String> {
+    use bt_builder::appcore::Command;
+    let opts = start(None);
+    let mut h = Harness::builder()
+        .with_size(SIZE)
+        .build_eframe(move |cc| BtApp::new(cc, opts));
+    h.run_steps(5);
+    let text = many_cups(
+        &h.state().document().scene.environment.to_json_string(),
+        200,
+    );
+    h.state_mut().send(Command::ApplySceneJson(text))?;
+    {
+        let o = &mut h.state_mut().scene_view_mut().overlays;
+        o.locations = true;
+        o.relations = true;
+        o.reach = true;
+    }
+    h.run_steps(3);
+    let pos = h
+        .state()
+        .document()
+        .scene
+        .environment
+        .sim()
+        .and_then(|s| s.instance("cup_200"))
+        .and_then(|i| i.body.position)
+        .ok_or("no cup_200")?;
+    let at = h
+        .state()
+        .scene_view()
+        .screen_of([pos[0], pos[1], pos[2] + 0.045])
+        .ok_or("cup_200 is not in view")?;
+    for (pressed, steps) in [(true, 1), (false, 3)] {
+        h.event(egui::Event::PointerButton {
+            pos: at,
+            button: egui::PointerButton::Primary,
+            pressed,
+            modifiers: egui::Modifiers::NONE,
+        });
+        h.run_steps(steps);
+    }
+    if h.state().scene_selection().item.is_none() {
+        return Err("the click selected nothing".into());
+    }
+    let mut times = Vec::with_capacity(frames);
+    for k in 0..frames {
+        h.event(egui::Event::PointerMoved(
+            at + egui::vec2((k % 7) as f32, 0.0),
+        ));
+        let t = Instant::now();
+        h.step();
+        times.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    Ok(stats(times))
+}
+
 fn main() {
     let dir = std::env::temp_dir().join(format!("bt-bench-ui-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
@@ -132,6 +213,19 @@ fn main() {
         "  goal < 8 ms CPU at 1,000 nodes: {}",
         if m1k < 8.0 { "met" } else { "MISSED" }
     );
+    match scene_frames(200) {
+        Ok((m, p)) => {
+            println!(
+                "  app, 200-instance scene, Scene tab open, overlays on, a cup selected, pointer hovering, CPU: {m:.3} ms (p95 {p:.3}), {:.1}x the baseline",
+                m / b.max(1e-9)
+            );
+            println!(
+                "  goal < 16 ms CPU for the 200-instance scene: {}",
+                if m < 16.0 { "met" } else { "MISSED" }
+            );
+        }
+        Err(e) => println!("  200-instance scene: not measured: {e}"),
+    }
     match gpu_frames(30) {
         Ok((m, p, size)) => println!(
             "  app with wgpu ({size} px: egui, the 3D viewport and the head-camera inset rendered and read back): {m:.1} ms (p95 {p:.1}), {:.1}x the CPU-only 60-node frame",

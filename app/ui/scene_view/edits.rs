@@ -166,7 +166,7 @@ fn move_relation(
         }
     }
     if !env.relations_of(to).iter().any(|r| r.object == key) {
-        let state = prefixed.then(|| {
+        let state = prefixed.then_some({
             if container {
                 ObjectState::InsideSomething
             } else {

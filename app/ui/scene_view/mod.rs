@@ -202,10 +202,7 @@ fn apply_preview(scene: &mut RenderScene, things: &[Thing], env: &Environment, d
     let mut assets: Vec<usize> = Vec::new();
     for t in things {
         match (&t.item, t.index) {
-            (SceneItem::Instance(n), Some(i)) if d.item == t.item => {
-                let _ = n;
-                objects.push(i);
-            }
+            (SceneItem::Instance(_), Some(i)) if d.item == t.item => objects.push(i),
             (SceneItem::Asset(_), Some(i)) if d.item == t.item => assets.push(i),
             (SceneItem::Instance(n), Some(i)) => {
                 if let SceneItem::Asset(a) = &d.item {

@@ -194,7 +194,7 @@ pub fn pick<'a>(things: &'a [Thing], ray: &Ray) -> Option<(&'a Thing, f64)> {
 }
 
 /// The highest asset whose footprint holds the point `(x, y)`: where an object put there rests.
-pub fn asset_under<'a>(things: &'a [Thing], x: f64, y: f64) -> Option<&'a Thing> {
+pub fn asset_under(things: &[Thing], x: f64, y: f64) -> Option<&Thing> {
     things
         .iter()
         .filter(|t| matches!(t.item, SceneItem::Asset(_)))
