@@ -183,10 +183,13 @@ fn a_drag_of_the_gizmo_moves_the_cup_and_ctrl_z_restores_it_exactly() {
         rev + 1,
         "one scene edit for the whole drag"
     );
-    assert!(
-        env_json(&h).contains(&format!("{}", p1[0])),
-        "the JSON text has the new pose"
+    let shown = h.state_mut().scene_json_mut().clone();
+    assert_eq!(
+        shown,
+        env_json(&h),
+        "the Scene tab's JSON text follows the edit"
     );
+    assert_ne!(shown, before);
     assert!(h.state().core().status().contains("Moved instance 'cup_1'"));
     // The world was rebuilt from the edit.
     let world = h.state().run_state().unwrap().run.world();
@@ -382,6 +385,13 @@ fn a_scene_with_200_objects_picks_and_draws_with_every_overlay() {
         &h.state().scene_selection().item,
         Some(SceneItem::Instance(n)) if n.starts_with("cup_")
     ));
+    // Above 24 instances the editor lists them one line each, the selected one in full.
+    h.get_by_label_contains("200 instances: select one");
+    let picked = h.state().scene_selection().item.clone().unwrap();
+    assert_eq!(
+        h.get_by_label(picked.name()).accesskit_node().toggled(),
+        Some(egui::accesskit::Toggled::True)
+    );
     let t = std::time::Instant::now();
     for _ in 0..5 {
         h.event(Event::PointerMoved(at + egui::vec2(1.0, 0.0)));
@@ -486,7 +496,7 @@ fn the_ring_turns_a_location_and_the_overlay_menu_has_the_toggles() {
         loc
     );
     // The overlay menu's toggles.
-    h.get_by_label("Overlays ▾").click();
+    h.get_by_label("Overlays ⏷").click();
     h.run_steps(2);
     for l in [
         "Locations",
@@ -500,4 +510,50 @@ fn the_ring_turns_a_location_and_the_overlay_menu_has_the_toggles() {
     h.get_by_label("Reach").click();
     h.run_steps(2);
     assert!(h.state().scene_view().overlays.reach);
+}
+
+#[test]
+fn moving_an_asset_of_a_derived_world_writes_the_simulation_block_first() {
+    let h = app();
+    let mut v: serde_json::Value = serde_json::from_str(&env_json(&h)).unwrap();
+    v.as_object_mut().unwrap().remove("simulation");
+    let env = Environment::from_json_str(&v.to_string()).unwrap();
+    assert!(env.derives_world());
+    let (p, _, _) =
+        bt_builder::ui::scene_view::model::env_pose(&env, &SceneItem::Asset("table".into()))
+            .expect("the derived table has a pose");
+    let m = Move {
+        item: SceneItem::Asset("table".into()),
+        position: [p[0] + 0.3, p[1], p[2]],
+        yaw: None,
+        drop: None,
+    };
+    let (moved, change) = apply_move(&env, &m).expect("moves");
+    assert!(change.contains("wrote the derived world"), "{change}");
+    let body = moved.sim().unwrap().asset("table").unwrap();
+    assert_eq!(body.position, Some([p[0] + 0.3, p[1], p[2]]));
+    // The derived cup on the table came along.
+    let cup = moved.sim().unwrap().instance("cup_1").unwrap();
+    let before = env
+        .effective_sim()
+        .unwrap()
+        .instance("cup_1")
+        .unwrap()
+        .body
+        .position
+        .unwrap();
+    assert!((cup.body.position.unwrap()[0] - before[0] - 0.3).abs() < 1e-9);
+}
+
+#[test]
+fn the_marks_the_viewport_and_the_editor_draw_are_in_the_fonts() {
+    let h = app();
+    // The select mark, the overlay menu's arrow and the degree sign.
+    for s in ["◎", "⏷", "°"] {
+        assert!(
+            h.ctx
+                .fonts_mut(|f| f.has_glyphs(&egui::FontId::proportional(14.0), s)),
+            "{s} is not in egui's default fonts"
+        );
+    }
 }

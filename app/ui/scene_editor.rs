@@ -537,6 +537,9 @@ fn locations(
     }
 }
 
+/// Above this many instances the Objects section lists them one line each (the selected one in full).
+pub const COMPACT_INSTANCES: usize = 24;
+
 fn objects(ui: &mut egui::Ui, state: &mut SceneEditorState, env: &Environment, edits: &mut Edits) {
     ui.label("Types");
     let types = env.object_names();
@@ -592,6 +595,14 @@ fn objects(ui: &mut egui::Ui, state: &mut SceneEditorState, env: &Environment, e
     ui.separator();
     ui.label("Instances (simulation)");
     let assets = env.asset_names();
+    // Many instances: one line each, the full editor only for the selected one (pick it here or in 3D).
+    let compact = instances.len() > COMPACT_INSTANCES;
+    if compact {
+        ui.weak(format!(
+            "{} instances: select one (here or in the 3D view) to edit it",
+            instances.len()
+        ));
+    }
     for name in instances {
         ui.push_id(("instance", name), |ui| {
             let Some(inst) = env.sim().and_then(|s| s.instance(name)) else {
@@ -601,6 +612,22 @@ fn objects(ui: &mut egui::Ui, state: &mut SceneEditorState, env: &Environment, e
                 });
                 return;
             };
+            let item = SceneItem::Instance(name.to_string());
+            if compact && !state.selection.is(&item) {
+                ui.horizontal(|ui| {
+                    select_label(ui, state, item, name);
+                    let p = inst.body.position.unwrap_or([0.0; 3]);
+                    ui.weak(format!(
+                        "{} · {} · ({:.2}, {:.2}, {:.2})",
+                        inst.type_name.as_deref().unwrap_or("?"),
+                        inst.asset.as_deref().unwrap_or("?"),
+                        p[0],
+                        p[1],
+                        p[2]
+                    ));
+                });
+                return;
+            }
             ui.horizontal_wrapped(|ui| {
                 select_label(ui, state, SceneItem::Instance(name.to_string()), name);
                 let ty = inst.type_name.as_deref().unwrap_or("?");
@@ -659,7 +686,9 @@ fn objects(ui: &mut egui::Ui, state: &mut SceneEditorState, env: &Environment, e
             }
             hidden_properties(ui, state, name, inst.hidden.as_ref(), edits);
         });
-        ui.add_space(4.0);
+        if !compact {
+            ui.add_space(4.0);
+        }
     }
 }
 

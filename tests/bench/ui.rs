@@ -118,7 +118,9 @@ fn many_cups(cafe: &str, n: usize) -> String {
 
 /// Median and 95th percentile of app frames (CPU only) authoring a scene of 200 instances: the Scene
 /// tab open, every overlay on, a cup selected, the pointer over the viewport.
-fn scene_frames(frames: usize) -> Result<(f64, f64), String> {
+/// With `chat_tab` the Chat tab is shown instead of the Scene tab after the pick; with `overlays`
+/// false the locations, relations and reach overlays are off.
+fn scene_frames(frames: usize, chat_tab: bool, overlays: bool) -> Result<(f64, f64), String> {
     use bt_builder::appcore::Command;
     let opts = start(None);
     let mut h = Harness::builder()
@@ -132,9 +134,9 @@ fn scene_frames(frames: usize) -> Result<(f64, f64), String> {
     h.state_mut().send(Command::ApplySceneJson(text))?;
     {
         let o = &mut h.state_mut().scene_view_mut().overlays;
-        o.locations = true;
-        o.relations = true;
-        o.reach = true;
+        o.locations = overlays;
+        o.relations = overlays;
+        o.reach = overlays;
     }
     h.run_steps(3);
     let pos = h
@@ -162,6 +164,10 @@ fn scene_frames(frames: usize) -> Result<(f64, f64), String> {
     }
     if h.state().scene_selection().item.is_none() {
         return Err("the click selected nothing".into());
+    }
+    if chat_tab {
+        h.get_by_label("Chat").click();
+        h.run_steps(3);
     }
     let mut times = Vec::with_capacity(frames);
     for k in 0..frames {
@@ -213,7 +219,20 @@ fn main() {
         "  goal < 8 ms CPU at 1,000 nodes: {}",
         if m1k < 8.0 { "met" } else { "MISSED" }
     );
-    match scene_frames(200) {
+    for (chat, overlays, what) in [
+        (true, false, "Chat tab, overlays off"),
+        (true, true, "Chat tab, overlays on"),
+        (false, false, "Scene tab open, overlays off"),
+    ] {
+        match scene_frames(200, chat, overlays) {
+            Ok((m, p)) => println!(
+                "  app, 200-instance scene, {what}, a cup selected, pointer hovering, CPU: {m:.3} ms (p95 {p:.3}), {:.1}x the baseline",
+                m / b.max(1e-9)
+            ),
+            Err(e) => println!("  200-instance scene ({what}): not measured: {e}"),
+        }
+    }
+    match scene_frames(200, false, true) {
         Ok((m, p)) => {
             println!(
                 "  app, 200-instance scene, Scene tab open, overlays on, a cup selected, pointer hovering, CPU: {m:.3} ms (p95 {p:.3}), {:.1}x the baseline",

@@ -371,16 +371,29 @@ fn hover_text(env: &Environment, item: &SceneItem) -> String {
     }
 }
 
+/// Per instance of the world: its type and start asset from the environment.
+type Facts = std::collections::HashMap<String, (Option<String>, Option<String>)>;
+
+fn instance_facts(env: &Environment) -> Facts {
+    let mut out = Facts::new();
+    if let Some(sim) = env.effective_sim() {
+        for (n, e) in sim.instances.iter().flat_map(|m| m.iter()) {
+            if let Some(i) = e.valid() {
+                out.insert(n.to_string(), (i.type_name.clone(), i.asset.clone()));
+            }
+        }
+    }
+    out
+}
+
 /// The objects of the world a relation entry of `asset` names: the instance itself, or the instances of
 /// that type starting at the asset (all of that type when none starts there).
 fn related_objects<'a>(
-    env: &Environment,
+    facts: &Facts,
     things: &'a [Thing],
     asset: &str,
     object: &str,
 ) -> Vec<&'a Thing> {
-    let sim = env.effective_sim();
-    let inst = |n: &str| sim.as_ref().and_then(|s| s.instance(n).cloned());
     let named: Vec<&Thing> = things
         .iter()
         .filter(|t| matches!(&t.item, SceneItem::Instance(n) if n == object))
@@ -388,19 +401,19 @@ fn related_objects<'a>(
     if !named.is_empty() {
         return named;
     }
-    let of_type: Vec<(&Thing, Option<String>)> = things
+    let of_type: Vec<(&Thing, Option<&str>)> = things
         .iter()
         .filter_map(|t| match &t.item {
             SceneItem::Instance(n) => {
-                let i = inst(n)?;
-                (i.type_name.as_deref() == Some(object)).then_some((t, i.asset))
+                let (ty, at) = facts.get(n)?;
+                (ty.as_deref() == Some(object)).then_some((t, at.as_deref()))
             }
             _ => None,
         })
         .collect();
     let here: Vec<&Thing> = of_type
         .iter()
-        .filter(|(_, a)| a.as_deref() == Some(asset))
+        .filter(|(_, a)| *a == Some(asset))
         .map(|(t, _)| *t)
         .collect();
     if here.is_empty() {
@@ -426,6 +439,7 @@ fn draw_overlays(
         }
     };
     if o.relations {
+        let facts = instance_facts(env);
         let stroke = egui::Stroke::new(1.5, RELATION);
         for t in things {
             let SceneItem::Asset(a) = &t.item else {
@@ -433,11 +447,21 @@ fn draw_overlays(
             };
             let top = moved(t) * Point3::new(0.0, 0.0, t.solid.height());
             for r in env.relations_of(a) {
-                for obj in related_objects(env, things, a, &r.object) {
+                let objs = related_objects(&facts, things, a, &r.object);
+                // Dashed while few; many lines are drawn solid and fainter (cheaper to tessellate).
+                let many = objs.len() > 24;
+                for obj in objs {
                     let c = moved(obj) * Point3::new(0.0, 0.0, obj.solid.height() / 2.0);
                     if let (Some(p), Some(q)) = (proj.project(&top), proj.project(&c)) {
-                        painter.add(egui::Shape::dashed_line(&[p, q], stroke, 5.0, 4.0));
-                        painter.circle_filled(q, 3.0, RELATION);
+                        if many {
+                            painter.line_segment(
+                                [p, q],
+                                egui::Stroke::new(1.0, RELATION.gamma_multiply(0.6)),
+                            );
+                        } else {
+                            painter.add(egui::Shape::dashed_line(&[p, q], stroke, 5.0, 4.0));
+                            painter.circle_filled(q, 3.0, RELATION);
+                        }
                     }
                 }
             }
@@ -882,9 +906,9 @@ pub fn show(
             Some(DropTarget::Asset {
                 name,
                 container: true,
-            }) => format!(" → into {name}"),
-            Some(DropTarget::Asset { name, .. }) => format!(" → onto {name}"),
-            Some(DropTarget::Floor) => " → on the floor".into(),
+            }) => format!(", into {name}"),
+            Some(DropTarget::Asset { name, .. }) => format!(", onto {name}"),
+            Some(DropTarget::Floor) => ", on the floor".into(),
             None => String::new(),
         };
         label(
@@ -921,7 +945,7 @@ fn controls(
         egui::vec2(110.0, 22.0),
     );
     ui.put(menu, |ui: &mut egui::Ui| {
-        ui.menu_button("Overlays ▾", |ui| {
+        ui.menu_button("Overlays ⏷", |ui| {
             let o = &mut view.overlays;
             ui.checkbox(&mut o.locations, "Locations")
                 .on_hover_text("Each location as the robot's footprint on the floor, with an arrow for its heading");
