@@ -557,3 +557,28 @@ fn the_marks_the_viewport_and_the_editor_draw_are_in_the_fonts() {
         );
     }
 }
+
+#[test]
+fn typing_a_number_beside_the_gizmo_moves_the_selection_once() {
+    let mut h = app();
+    select_cup(&mut h);
+    let rev = h.state().core().scene_revision();
+    let p0 = instance_pos(&h, "cup_1");
+    // The x field of the numeric entry (top left of the viewport): click it to type.
+    let viewport = h.state().scene_view().projector().unwrap().rect;
+    let x = h
+        .get_all_by_role(egui::accesskit::Role::SpinButton)
+        .find(|n| viewport.contains(n.rect().center()))
+        .expect("the x field in the viewport");
+    x.click();
+    h.run_steps(2);
+    h.key_press_modifiers(Modifiers::COMMAND, egui::Key::A);
+    h.run_steps(1);
+    h.event(Event::Text("0.55".into()));
+    h.run_steps(1);
+    h.key_press(egui::Key::Enter);
+    h.run_steps(4);
+    let p1 = instance_pos(&h, "cup_1");
+    assert_eq!(p1, [0.55, p0[1], p0[2]], "x typed, y and z kept");
+    assert_eq!(h.state().core().scene_revision(), rev + 1, "one edit");
+}
