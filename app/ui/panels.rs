@@ -642,8 +642,9 @@ pub fn scene(
 ) {
     let doc = core.document();
     egui::ScrollArea::vertical().show(ui, |ui| {
-        let mut environment = doc.scene.environment.clone();
-        if let Some(change) = super::scene_editor::show(ui, &mut environment, editor) {
+        if let Some((environment, change)) =
+            super::scene_editor::show_with(ui, &doc.scene.environment, editor, &doc.scene_findings)
+        {
             out.push(Command::SetEnvironment {
                 environment: Box::new(environment),
                 change,

@@ -160,16 +160,27 @@ pub fn show(
     state: &mut SceneEditorState,
 ) -> Option<String> {
     let findings = scene::validate(env);
+    let (edited, change) = show_with(ui, env, state, &findings)?;
+    *env = edited;
+    Some(change)
+}
+
+/// Like [`show`], over an environment whose validation `findings` are known (the app's document keeps
+/// them): nothing is copied or validated while no edit is made. Returns the edited environment and what
+/// changed.
+pub fn show_with(
+    ui: &mut egui::Ui,
+    env: &Environment,
+    state: &mut SceneEditorState,
+    findings: &[SceneFinding],
+) -> Option<(Environment, String)> {
     let mut edits = Edits::default();
     state.revealed = false;
-    {
-        let env: &Environment = env;
-        section(ui, state, &findings, Section::Locations, env, &mut edits);
-        section(ui, state, &findings, Section::Objects, env, &mut edits);
-        section(ui, state, &findings, Section::Assets, env, &mut edits);
-        if env.derives_world() {
-            derived_world(ui, env, &mut edits);
-        }
+    section(ui, state, findings, Section::Locations, env, &mut edits);
+    section(ui, state, findings, Section::Objects, env, &mut edits);
+    section(ui, state, findings, Section::Assets, env, &mut edits);
+    if env.derives_world() {
+        derived_world(ui, env, &mut edits);
     }
     // A pick in the viewport is revealed once its row was drawn (or at once when it is not in the file).
     if state.selection.reveal {
@@ -183,9 +194,13 @@ pub fn show(
             state.selection.reveal = false;
         }
     }
+    if edits.0.is_empty() {
+        return None;
+    }
+    let mut env = env.clone();
     let mut done = Vec::new();
     for p in edits.0 {
-        match (p.op)(env) {
+        match (p.op)(&mut env) {
             Ok(()) => {
                 done.push(p.what);
                 state.error = None;
@@ -203,7 +218,7 @@ pub fn show(
         None
     } else {
         ui.ctx().request_repaint();
-        Some(done.join("; "))
+        Some((env, done.join("; ")))
     }
 }
 
