@@ -332,3 +332,26 @@ fn a_btcpp_log_opens_for_replay_with_scrubbing_steps_filters_and_statistics() {
         .unwrap_err();
     assert!(e.contains("junk.btlog"), "{e}");
 }
+
+#[test]
+fn the_session_keeps_an_edited_environment_and_never_an_unedited_one() {
+    let mut c = core();
+    assert_eq!(c.session().environment, None, "nothing edited yet");
+    let mut v: serde_json::Value =
+        serde_json::from_str(&c.document().scene.environment.to_json_string()).unwrap();
+    let locs = v["semantic_map_locations"].as_object_mut().unwrap();
+    let first = locs.values().next().unwrap().clone();
+    locs.insert("door_area".into(), first);
+    c.apply(Command::ApplySceneJson(v.to_string())).unwrap();
+    let kept = c
+        .session()
+        .environment
+        .expect("the edited environment is kept");
+    assert!(kept.contains("door_area"));
+    // What the session holds reads back as the same environment.
+    let back = bt_builder::scene::Environment::from_json_str(&kept).unwrap();
+    assert_eq!(back, c.document().scene.environment);
+    // A newly opened scene is unedited again.
+    c.apply(Command::OpenBuiltinScene("wipe".into())).unwrap();
+    assert_eq!(c.session().environment, None);
+}

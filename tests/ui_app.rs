@@ -232,12 +232,21 @@ fn a_btcpp_log_opens_in_its_window_and_steps_through_transitions() {
         .send(Command::OpenFiles(vec![("robot.btlog".into(), bytes)]))
         .unwrap();
     h.run_steps(3);
-    assert!(h.query_by_label_contains("BehaviorTree.CPP log: robot.btlog").is_some());
+    assert!(h
+        .query_by_label_contains("BehaviorTree.CPP log: robot.btlog")
+        .is_some());
     let before = h.state().core().log_view().unwrap().cursor;
     h.get_by_label("▶").click();
     h.run_steps(2);
     let after = h.state().core().log_view().unwrap().cursor;
-    assert!(after > before || after == 0.0 && before == 0.0, "{before} -> {after}");
+    assert!(
+        after > before || after == 0.0 && before == 0.0,
+        "{before} -> {after}"
+    );
     let first = h.state().core().log_view().unwrap().log().transitions[0].t;
-    assert_eq!(after, first.max(before), "the cursor moved to the first transition");
+    assert_eq!(
+        after,
+        first.max(before),
+        "the cursor moved to the first transition"
+    );
 }

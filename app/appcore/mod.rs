@@ -147,7 +147,7 @@ struct Autosaved {
     at: f64,
     text: String,
     chat: ChatSession,
-    settings: Option<(u64, f32, f64, bool)>,
+    settings: Option<(u64, f32, f64, bool, Option<String>)>,
 }
 
 /// The app's state; see the module's note.
@@ -177,6 +177,8 @@ pub struct AppCore {
     scene_redo: Vec<crate::scene::Environment>,
     /// Counts documents opened (a new document has its own revisions).
     doc_gen: u64,
+    /// The environment was edited since the scene was opened (the session keeps the edited one).
+    scene_edited: bool,
     /// A BehaviorTree.CPP log opened for replay (its own window).
     log_view: Option<LogView>,
     /// What the last demo link could not do.
@@ -238,9 +240,22 @@ impl AppCore {
                 scene.name
             );
         }
+        let mut scene = scene;
+        let mut scene_edited = false;
+        if let Some(text) = restored.as_ref().and_then(|s| s.environment.as_deref()) {
+            match crate::scene::Environment::from_json_str(text) {
+                Ok(env) => {
+                    scene.environment = env;
+                    scene_edited = true;
+                }
+                Err(e) => {
+                    status = format!("The session's edited environment is not restored: {e}");
+                }
+            }
+        }
         let mut doc = Document::new(scene, scene_dir, tree_text);
         doc.tree_path = tree_path;
-        if restored.is_some() {
+        if restored.is_some() && !status.starts_with("The session") {
             status = "Restored the last session.".into();
         }
         let r = restored.as_ref();
@@ -280,6 +295,7 @@ impl AppCore {
             scene_undo: Vec::new(),
             scene_redo: Vec::new(),
             doc_gen: 0,
+            scene_edited,
             scene_rev: 1,
             run_rev: 0,
             built: (0, 0, 0),
@@ -408,6 +424,7 @@ impl AppCore {
         self.scene_redo.clear();
         self.undo_kinds.push(UndoKind::Scene);
         self.redo_kinds.clear();
+        self.scene_edited = true;
         self.doc.recheck();
         self.scene_json_error = None;
         self.scene_rev += 1;
@@ -540,7 +557,13 @@ impl AppCore {
             return;
         }
         let s = self.session();
-        let settings = Some((s.seed, s.speed, s.misjudge, s.use_vlm));
+        let settings = Some((
+            s.seed,
+            s.speed,
+            s.misjudge,
+            s.use_vlm,
+            s.environment.clone(),
+        ));
         let chat = self.chat.session();
         if self.autosaved.text == self.doc.text
             && self.autosaved.chat == chat
@@ -576,6 +599,9 @@ impl AppCore {
             misjudge,
             chat: Some(self.chat.session()),
             use_vlm,
+            environment: self
+                .scene_edited
+                .then(|| self.doc.scene.environment.to_json_string()),
         }
     }
 
@@ -584,6 +610,7 @@ impl AppCore {
     fn replace_document(&mut self, doc: Document) {
         self.doc = doc;
         self.doc_gen += 1;
+        self.scene_edited = false;
         self.undo_kinds.clear();
         self.redo_kinds.clear();
         self.scene_undo.clear();

@@ -33,6 +33,10 @@ pub struct Session {
     /// Visual checks are answered by the VLM.
     #[serde(default)]
     pub use_vlm: bool,
+    /// The environment JSON as edited in the app (scene form, raw JSON, the 3D view), when it differs
+    /// from the scene's files; restored over them on the next launch.
+    #[serde(default)]
+    pub environment: Option<String>,
 }
 
 fn default_speed() -> f32 {
