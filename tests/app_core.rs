@@ -355,3 +355,46 @@ fn the_session_keeps_an_edited_environment_and_never_an_unedited_one() {
     c.apply(Command::OpenBuiltinScene("wipe".into())).unwrap();
     assert_eq!(c.session().environment, None);
 }
+
+#[test]
+fn save_environment_writes_the_scene_folders_file_atomically() {
+    let dir = std::env::temp_dir().join(format!("bt-core-save-env-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let src = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/cafe");
+    for f in ["environment.json", "actions.json5"] {
+        std::fs::copy(format!("{src}/{f}"), dir.join(f)).unwrap();
+    }
+    let mut c = core();
+    c.apply(Command::OpenPath(dir.clone())).unwrap();
+    assert_eq!(c.document().scene_dir.as_deref(), Some(dir.as_path()));
+    let mut v: serde_json::Value =
+        serde_json::from_str(&c.document().scene.environment.to_json_string()).unwrap();
+    let locs = v["semantic_map_locations"].as_object_mut().unwrap();
+    let first = locs.values().next().unwrap().clone();
+    locs.insert("porch_area".into(), first);
+    c.apply(Command::ApplySceneJson(v.to_string())).unwrap();
+    assert!(c.session().environment.is_some());
+    c.apply(Command::SaveEnvironment(None)).unwrap();
+    let written = std::fs::read_to_string(dir.join("environment.json")).unwrap();
+    assert!(written.contains("porch_area"));
+    assert_eq!(
+        c.session().environment,
+        None,
+        "saved: the session need not keep it"
+    );
+    // The folder opens again with the edit.
+    let mut again = core();
+    again.apply(Command::OpenPath(dir.clone())).unwrap();
+    assert!(again
+        .document()
+        .scene
+        .environment
+        .to_json_string()
+        .contains("porch_area"));
+    // A built-in scene has no folder: saving says where to choose one.
+    let mut b = core();
+    let e = b.apply(Command::SaveEnvironment(None)).unwrap_err();
+    assert!(e.contains("choose one"), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -105,6 +105,9 @@ pub enum Command {
         /// Up to this time.
         to: Option<f64>,
     },
+    /// Writes the environment into its scene folder's environment file (atomically), or into
+    /// `environment.json` of the folder given for a scene that has none (a built-in one).
+    SaveEnvironment(Option<PathBuf>),
     /// Saves the tree's MDSL text to a file (atomically).
     SaveTree(PathBuf),
     /// The tree's text was saved elsewhere (a browser download) under this name.
@@ -288,6 +291,15 @@ impl AppCore {
             }
             #[cfg(not(target_arch = "wasm32"))]
             Command::SaveTree(p) => self.save_tree_to(p)?,
+            #[cfg(not(target_arch = "wasm32"))]
+            Command::SaveEnvironment(dir) => self.save_environment(dir)?,
+            #[cfg(target_arch = "wasm32")]
+            Command::SaveEnvironment(_) => {
+                return self.fail(
+                    "the browser saves the environment by download (File > Save environment.json)"
+                        .into(),
+                )
+            }
             #[cfg(target_arch = "wasm32")]
             Command::SaveTree(p) => {
                 return self.fail(format!(

@@ -184,6 +184,39 @@ impl AppCore {
         }
     }
 
+    /// Writes the environment into the scene folder's environment file (found as opening finds it), or
+    /// `environment.json` in `dir` when given; the session then no longer needs to keep it.
+    #[cfg(not(target_arch = "wasm32"))]
+    pub(super) fn save_environment(&mut self, dir: Option<PathBuf>) -> Result<(), String> {
+        let path = match (dir, &self.doc.scene_dir) {
+            (Some(d), _) => d.join(crate::scene::ENVIRONMENT_FILE),
+            (None, Some(d)) if d.is_dir() => crate::scene::find_scene_files(d)
+                .map(|f| f.environment)
+                .unwrap_or_else(|_| d.join(crate::scene::ENVIRONMENT_FILE)),
+            _ => {
+                return self.fail_files(
+                    "the scene has no folder on disk: choose one (File > Save environment as…)"
+                        .into(),
+                )
+            }
+        };
+        let text = self.doc.scene.environment.to_json_string();
+        match crate::scene::write_atomic(&path, text.as_bytes()) {
+            Ok(()) => {
+                self.scene_edited = false;
+                self.status = format!("Saved {}", path.display());
+                Ok(())
+            }
+            Err(e) => self.fail_files(format!("Could not save {}: {e}", path.display())),
+        }
+    }
+
+    #[cfg(not(target_arch = "wasm32"))]
+    fn fail_files(&mut self, e: String) -> Result<(), String> {
+        self.status = e.clone();
+        Err(e)
+    }
+
     /// Keeps `p` at the top of the recent files.
     #[cfg_attr(target_arch = "wasm32", allow(dead_code))]
     fn remember(&mut self, p: &Path) {

@@ -20,6 +20,7 @@ enum DialogKind {
     OpenTree,
     OpenLog,
     SaveTree,
+    SaveEnvironment,
 }
 
 /// Which tab the left column shows.
@@ -310,6 +311,19 @@ impl BtApp {
                         ui.close();
                         self.dialog = Some(DialogKind::SaveTree);
                     }
+                    let on_disk = core.document().scene_dir.as_ref().is_some_and(|d| d.is_dir());
+                    if ui
+                        .add_enabled(on_disk, egui::Button::new("Save environment"))
+                        .on_hover_text("Write the edited environment into the scene folder's environment file")
+                        .clicked()
+                    {
+                        ui.close();
+                        out.push(Command::SaveEnvironment(None));
+                    }
+                    if ui.button("Save environment as…").clicked() {
+                        ui.close();
+                        self.dialog = Some(DialogKind::SaveEnvironment);
+                    }
                     ui.menu_button("Recent", |ui| {
                         if core.recent().is_empty() {
                             ui.weak("nothing yet");
@@ -460,6 +474,9 @@ impl BtApp {
                     .set_title("Open a BehaviorTree.CPP log")
                     .add_filter("BehaviorTree.CPP logs", &["btlog", "db3"])
                     .pick_file(),
+                DialogKind::SaveEnvironment => rfd::FileDialog::new()
+                    .set_title("Save environment.json into a folder")
+                    .pick_folder(),
                 DialogKind::SaveTree => rfd::FileDialog::new()
                     .set_title("Save the tree")
                     .add_filter("MDSL", &["mdsl"])
@@ -485,6 +502,9 @@ impl BtApp {
                 self.queue.push(Command::SetStatus("Ready.".into()));
                 match (kind, picked) {
                     (DialogKind::SaveTree, Some(p)) => self.queue.push(Command::SaveTree(p)),
+                    (DialogKind::SaveEnvironment, Some(p)) => {
+                        self.queue.push(Command::SaveEnvironment(Some(p)))
+                    }
                     (_, Some(p)) => self.queue.push(Command::OpenPath(p)),
                     (_, None) => {}
                 }
