@@ -26,3 +26,5 @@ pub mod voice;
 
 #[cfg(not(target_arch = "wasm32"))]
 pub mod cli;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod groot2;

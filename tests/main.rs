@@ -12,6 +12,7 @@ mod edit;
 mod eval;
 mod exec;
 mod fuzz_corpus;
+mod groot2;
 mod identity;
 mod json_format;
 mod mdsl;

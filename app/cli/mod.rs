@@ -7,6 +7,7 @@ mod check;
 mod convert;
 mod eval;
 mod load;
+mod monitor;
 mod plan;
 mod prompt;
 mod provider;
@@ -138,6 +139,21 @@ pub enum Command {
         /// Worker threads; 0 uses every core.
         #[arg(long, default_value_t = 0)]
         jobs: usize,
+        /// Serve the run over the Groot2 protocol (BehaviorTree.CPP's Groot2Publisher) at PORT (on
+        /// 127.0.0.1) or HOST:PORT, and PORT + 1 for the PUB socket, so Groot2 or `bt-builder monitor` can
+        /// watch it. One trial only; see also --realtime and --serve-linger.
+        #[arg(long, value_name = "PORT")]
+        serve_groot2: Option<String>,
+        /// Pace the run so that simulated time passes as fast as wall-clock time (a tick is 0.1 s).
+        #[arg(long)]
+        realtime: bool,
+        /// With --serve-groot2: seconds to go on serving after the run ends.
+        #[arg(long, default_value_t = 10.0)]
+        serve_linger: f64,
+        /// With --serve-groot2: before the run starts, wait at most this many seconds for a client to
+        /// turn recording on (so it sees every transition from the first tick).
+        #[arg(long, default_value_t = 0.0)]
+        serve_wait: f64,
     },
     /// Print exactly the messages the planner would send to the model for an instruction in a scene.
     ///
@@ -217,6 +233,30 @@ pub enum Command {
     /// Also `eval compare DIR_A DIR_B` and `eval merge DIR... --out DIR`. Exit status: 0 when every trial
     /// met every criterion, 1 otherwise, 2 when an input cannot be read or trials were left undone.
     Eval(eval::EvalCommand),
+    /// Watch a BehaviorTree.CPP tree through its Groot2 publisher (a ROS 2 robot, any program with a
+    /// `Groot2Publisher`) and print every transition.
+    ///
+    /// Reads the tree, turns on the publisher's recording and prints each status change as it is polled
+    /// (falls back to polling statuses when recording is refused); reconnects by itself when the process
+    /// restarts. Exit status: 0 when it was connected, 2 when the address is not HOST:PORT or no connection
+    /// was made before --duration ran out.
+    Monitor {
+        /// The publisher's request port, HOST:PORT (Groot2's default is 127.0.0.1:1667).
+        #[arg(default_value = crate::groot2::DEFAULT_ADDRESS)]
+        address: String,
+        /// Stop after this many seconds (default: run until interrupted).
+        #[arg(long)]
+        duration: Option<f64>,
+        /// One JSON object per line: {"t": seconds, "uid", "path", "from", "to"}.
+        #[arg(long)]
+        json: bool,
+        /// Poll the statuses instead of recording transitions (short changes are then missed).
+        #[arg(long)]
+        no_recording: bool,
+        /// Milliseconds between two polls.
+        #[arg(long, default_value_t = 20)]
+        poll_ms: u64,
+    },
     /// Render the simulated scene to a PNG, from the robot's head camera or an overview, optionally after
     /// running a tree for some ticks. Works without a GPU (Mesa's lavapipe).
     Render {
@@ -304,6 +344,10 @@ pub fn main() -> i32 {
             max_model_calls,
             robot,
             jobs,
+            serve_groot2,
+            realtime,
+            serve_linger,
+            serve_wait,
         }) => run::run(&run::RunArgs {
             scene,
             tree,
@@ -321,6 +365,10 @@ pub fn main() -> i32 {
             max_model_calls,
             robot,
             jobs,
+            serve_groot2,
+            realtime,
+            serve_linger,
+            serve_wait,
         }),
         Some(Command::Prompt {
             scene,
@@ -357,6 +405,19 @@ pub fn main() -> i32 {
             stream: !no_stream,
         }),
         Some(Command::Eval(e)) => eval::run(e),
+        Some(Command::Monitor {
+            address,
+            duration,
+            json,
+            no_recording,
+            poll_ms,
+        }) => monitor::run(&monitor::MonitorArgs {
+            address,
+            duration,
+            json,
+            no_recording,
+            poll_ms,
+        }),
         Some(Command::Render {
             scene,
             tree,

@@ -4,7 +4,7 @@ use super::{load, EXIT_FINDINGS, EXIT_OK, EXIT_UNREADABLE};
 use crate::render::{encode_png, OffscreenRenderer};
 use crate::scene::{Scene, Severity};
 use crate::sim::{
-    run_trial_with, table, totals, Experiment, Perception, PerceptionSpec, Setup, SimRun,
+    run_trial_observed, table, totals, Experiment, Perception, PerceptionSpec, Setup, SimRun,
     TrialResult,
 };
 use crate::sim::{Evidence, Judgement, PendingQuestion, PERSON};
@@ -50,6 +50,15 @@ pub struct RunArgs {
     pub robot: Option<PathBuf>,
     /// Worker threads (0 = all cores).
     pub jobs: usize,
+    /// Serve the run over the Groot2 protocol at `PORT` or `HOST:PORT` (one trial only).
+    pub serve_groot2: Option<String>,
+    /// Pace the run so simulated time passes as fast as wall-clock time.
+    pub realtime: bool,
+    /// With `serve_groot2`: seconds to go on serving after the run ends.
+    pub serve_linger: f64,
+    /// With `serve_groot2`: wait at most this many seconds for a client to start recording before the run
+    /// starts.
+    pub serve_wait: f64,
 }
 
 /// What answers from outside need besides the evaluator: the model and its prompts for `vlm`.
@@ -141,6 +150,45 @@ pub fn run(a: &RunArgs) -> i32 {
         eprintln!("{}:{f}", a.tree.display());
     }
     let trials = a.trials.max(1);
+    let served = match &a.serve_groot2 {
+        Some(addr) => {
+            if trials != 1 {
+                eprintln!("--serve-groot2 serves one run: use --trials 1");
+                return EXIT_UNREADABLE;
+            }
+            match serve_groot2(addr, &loaded.tree, &scene) {
+                Ok(s) => Some(s),
+                Err(e) => {
+                    eprintln!("--serve-groot2 {addr}: {e}");
+                    return EXIT_UNREADABLE;
+                }
+            }
+        }
+        None => None,
+    };
+    for (name, v) in [
+        ("--serve-linger", a.serve_linger),
+        ("--serve-wait", a.serve_wait),
+    ] {
+        if !(v.is_finite() && v >= 0.0) {
+            eprintln!("{name} must be a non-negative number of seconds");
+            return EXIT_UNREADABLE;
+        }
+    }
+    if let Some((server, _)) = &served {
+        if a.serve_wait > 0.0 {
+            let waited =
+                server.wait_for_recording(std::time::Duration::from_secs_f64(a.serve_wait));
+            eprintln!(
+                "groot2: {}",
+                if waited {
+                    "a client is recording; starting the run"
+                } else {
+                    "no client started recording in time; starting the run"
+                }
+            );
+        }
+    }
     // One person answers one question at a time.
     let jobs = if matches!(outside, Outside::Ask) {
         1
@@ -196,7 +244,26 @@ pub fn run(a: &RunArgs) -> i32 {
                             }
                         }
                     };
-                    let r = run_trial_with(
+                    // The Groot2 view of the run and the pacing, after every tick.
+                    let started = std::time::Instant::now();
+                    let mut sent = 0usize;
+                    let mut observe = |run: &SimRun| {
+                        if let Some((server, map)) = &served {
+                            let events = run.exec_events();
+                            if events.len() > sent {
+                                server.update(&map.changes(&events[sent..]));
+                                sent = events.len();
+                            }
+                        }
+                        if a.realtime {
+                            let due = std::time::Duration::from_secs_f64(run.world().time.max(0.0));
+                            let spent = started.elapsed();
+                            if due > spent {
+                                std::thread::sleep(due - spent);
+                            }
+                        }
+                    };
+                    let r = run_trial_observed(
                         &setup,
                         &loaded.tree,
                         valid,
@@ -210,6 +277,7 @@ pub fn run(a: &RunArgs) -> i32 {
                         },
                         keep_trace,
                         &mut answer,
+                        &mut observe,
                     );
                     results.lock().expect("no poisoned lock").push(r);
                     let d = done.fetch_add(1, Ordering::SeqCst) + 1;
@@ -236,6 +304,17 @@ pub fn run(a: &RunArgs) -> i32 {
     }
     if progress {
         eprintln!();
+    }
+    if let Some((server, _)) = served {
+        if a.serve_linger > 0.0 {
+            eprintln!(
+                "groot2: the run ended; serving it at {} for {} s more",
+                server.address(),
+                a.serve_linger
+            );
+            std::thread::sleep(std::time::Duration::from_secs_f64(a.serve_linger));
+        }
+        server.stop();
     }
     let mut results = results.into_inner().expect("no poisoned lock");
     if person_gone.load(Ordering::SeqCst) {
@@ -306,6 +385,33 @@ pub fn run(a: &RunArgs) -> i32 {
     } else {
         EXIT_FINDINGS
     }
+}
+
+/// Starts the Groot2 server for a run of `tree`: the BT.CPP export (ports named after the scene's action
+/// definitions) annotated with uids, matched with the executor's instances.
+fn serve_groot2(
+    addr: &str,
+    tree: &crate::tree::Tree,
+    scene: &Scene,
+) -> Result<(crate::groot2::ServerHandle, crate::groot2::ServedRun), String> {
+    let exec = crate::exec::Executor::new(tree, crate::exec::Options::seeded(1))
+        .map_err(|e| e.message.clone())?;
+    let ports = |leaf: &str| -> Option<Vec<String>> {
+        let d = scene.actions.get(leaf)?;
+        Some(d.args.iter().map(|a| a.name.clone()).collect())
+    };
+    let opts = crate::format::btcpp::ExportOptions {
+        port_names: Some(&ports),
+        ..Default::default()
+    };
+    let map = crate::groot2::ServedRun::new(tree, &exec, &opts)?;
+    let server = crate::groot2::Groot2Server::start(addr, &map.xml)?;
+    eprintln!(
+        "groot2: serving the run at {} (PUB on port {})",
+        server.address(),
+        server.port() + 1
+    );
+    Ok((server, map))
 }
 
 /// The start of the error when the person answering in the terminal is gone (standard input closed).

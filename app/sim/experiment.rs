@@ -221,10 +221,38 @@ pub fn run_trial_with(
     keep_trace: bool,
     answer: &mut dyn FnMut(&mut SimRun) -> Result<bool, String>,
 ) -> Result<TrialResult, String> {
+    run_trial_observed(
+        setup,
+        tree,
+        tree_valid,
+        experiment,
+        perception,
+        (trial, seed),
+        limits,
+        keep_trace,
+        answer,
+        &mut |_| {},
+    )
+}
+
+/// [`run_trial_with`], calling `observe` after every tick (see [`SimRun::run_within_observed`]).
+#[allow(clippy::too_many_arguments)]
+pub fn run_trial_observed(
+    setup: &Setup,
+    tree: &Tree,
+    tree_valid: bool,
+    experiment: &Experiment,
+    perception: Box<dyn Perception>,
+    (trial, seed): (usize, u64),
+    limits: &Limits,
+    keep_trace: bool,
+    answer: &mut dyn FnMut(&mut SimRun) -> Result<bool, String>,
+    observe: &mut dyn FnMut(&SimRun),
+) -> Result<TrialResult, String> {
     let mut run = SimRun::new(setup, tree, perception, seed)?;
     let mut stopped = None;
     let out = loop {
-        let out = run.run_within(limits);
+        let out = run.run_within_observed(limits, observe);
         if out.limit.is_some() || run.waiting().is_none() {
             break out;
         }

@@ -15,7 +15,8 @@ mod view;
 mod world;
 
 pub use experiment::{
-    run_trial, run_trial_with, table, totals, Check, Criterion, Experiment, TrialResult,
+    run_trial, run_trial_observed, run_trial_with, table, totals, Check, Criterion, Experiment,
+    TrialResult,
 };
 pub use perception::{
     places_of, Deferred, GroundTruth, Judgement, Misjudging, PendingQuestion, Perception,

@@ -545,6 +545,16 @@ impl SimRun {
 
     /// [`SimRun::run_to_end`] with every limit of `limits` (ticks, simulated time, outside answers).
     pub fn run_within(&mut self, limits: &Limits) -> Outcome {
+        self.run_within_observed(limits, &mut |_| {})
+    }
+
+    /// [`SimRun::run_within`], calling `observe` after every tick (for a live view of the run, such as the
+    /// Groot2 server of `bt-builder run --serve-groot2`; it may also sleep to pace the run).
+    pub fn run_within_observed(
+        &mut self,
+        limits: &Limits,
+        observe: &mut dyn FnMut(&SimRun),
+    ) -> Outcome {
         loop {
             let root = self.executor.root_state();
             let between = !self.mid_tick();
@@ -574,6 +584,7 @@ impl SimRun {
                 };
             }
             self.tick();
+            observe(self);
         }
     }
 
