@@ -227,10 +227,131 @@ pub fn perception(data: &[u8]) {
     let _ = crate::sim::Scripted::from_json_str(&text);
 }
 
+/// A Groot2 reply as captured (the 22-byte header frame, then the payload frame: the rest), checked against
+/// a request of the type and id its header names; what decodes is written back and must read the same.
+/// The same bytes also go through the request reader, the breakpoint notification reader, the MessagePack
+/// reader and the served-tree reader. Native only (the Groot2 module is).
+#[cfg(not(target_arch = "wasm32"))]
+pub fn groot2(data: &[u8]) {
+    use crate::groot2::protocol::{self as p, RequestHeader, RequestType};
+    use crate::groot2::{msgpack, tree};
+    let split = data.len().min(p::REPLY_HEADER_LEN);
+    let frames: Vec<&[u8]> = if data.len() > split {
+        vec![&data[..split], &data[split..]]
+    } else {
+        vec![data]
+    };
+    let _ = p::decode_request(&frames);
+    let _ = p::decode_request(&[data]);
+    let _ = p::decode_breakpoint_reached(&frames);
+    let kind = data
+        .get(1)
+        .and_then(|&b| RequestType::from_byte(b))
+        .unwrap_or(RequestType::Status);
+    let id = match data.get(2..6) {
+        Some(b) => u32::from_le_bytes([b[0], b[1], b[2], b[3]]),
+        None => 0,
+    };
+    let request = RequestHeader { kind, id };
+    let _ = p::decode_reply(&frames[..1], &request);
+    if let Ok(reply) = p::decode_reply(&frames, &request) {
+        let payload = reply.payload.as_deref().unwrap_or_default();
+        match kind {
+            RequestType::FullTree => {
+                if let Ok(xml) = p::decode_full_tree(payload) {
+                    served_tree(&xml);
+                }
+            }
+            RequestType::Status => {
+                if let Ok(states) = p::decode_status(payload) {
+                    assert_eq!(p::encode_status(&states), payload, "STATUS round trip");
+                }
+            }
+            RequestType::GetTransitions => {
+                if let Ok(ts) = p::decode_transitions(payload) {
+                    assert_eq!(
+                        p::encode_transitions(&ts),
+                        payload,
+                        "transitions round trip"
+                    );
+                }
+            }
+            RequestType::Blackboard => {
+                if let Ok(b) = p::decode_blackboards(payload) {
+                    let back = p::decode_blackboards(&p::encode_blackboards(&b))
+                        .expect("written blackboards read back");
+                    assert_eq!(back, b, "blackboard round trip");
+                }
+            }
+            RequestType::HooksDump => {
+                if let Ok(hooks) = p::decode_hooks(payload) {
+                    for h in hooks {
+                        assert_eq!(p::Hook::from_json(&h.to_json()), Ok(h), "hook round trip");
+                    }
+                }
+            }
+            RequestType::ToggleRecording => {
+                let _ = p::decode_recording_start(payload);
+            }
+            _ => {}
+        }
+    }
+    if let Ok(v) = msgpack::decode(data) {
+        assert_eq!(
+            msgpack::decode(&msgpack::encode(&v)).as_ref(),
+            Ok(&v),
+            "MessagePack round trip"
+        );
+    }
+    served_tree(&text(data));
+    let _ = tree::importable_xml(&text(data));
+}
+
+/// A served tree: uids and paths, the importable form and what the project reads from it, and the
+/// annotation the server would serve, which must read back with the same nodes.
+#[cfg(not(target_arch = "wasm32"))]
+fn served_tree(xml: &str) {
+    use crate::groot2::tree;
+    if let Ok(served) = tree::parse_served_tree(xml) {
+        let _ = served.paths();
+        if let Ok(x) = tree::importable_xml(xml) {
+            let _ = btcpp::import(&x);
+        }
+    }
+    if let Ok(a) = tree::annotate(xml) {
+        let back = tree::parse_served_tree(&a.xml)
+            .unwrap_or_else(|e| panic!("an annotated tree does not read back: {e}\n{}", a.xml));
+        assert_eq!(
+            back.nodes.len(),
+            a.nodes.len(),
+            "annotated nodes:\n{}",
+            a.xml
+        );
+    }
+}
+
 /// An entry function: takes any bytes, returns only when they are handled.
 pub type Entry = fn(&[u8]);
 
 /// Every entry, by the name of its fuzz target (and corpus folder).
+#[cfg(not(target_arch = "wasm32"))]
+pub const TARGETS: [(&str, Entry); 13] = [
+    ("mdsl", mdsl),
+    ("json_tree", json_tree),
+    ("btcpp", btcpp),
+    ("environment", environment),
+    ("actions", actions),
+    ("skills", skills),
+    ("urdf", urdf),
+    ("reply", reply),
+    ("trace", trace),
+    ("model", model),
+    ("experiment", experiment),
+    ("perception", perception),
+    ("groot2", groot2),
+];
+/// The same without the native-only Groot2 entry.
+#[cfg(target_arch = "wasm32")]
 pub const TARGETS: [(&str, Entry); 12] = [
     ("mdsl", mdsl),
     ("json_tree", json_tree),

@@ -21,7 +21,7 @@ cd "$(dirname "$0")/.."
 
 secs=${1:-180}
 shift || true
-all=(mdsl json_tree btcpp environment actions skills urdf reply trace model experiment perception)
+all=(mdsl json_tree btcpp environment actions skills urdf reply trace model experiment perception groot2)
 targets=("$@")
 if [ ${#targets[@]} -eq 0 ]; then
     targets=("${all[@]}")

@@ -214,6 +214,10 @@ fn monitor_sees_exactly_the_transitions_btcpp_logs() {
         "BT.CPP logged only {} transitions",
         btlog.records.len()
     );
+    eprintln!(
+        "BT.CPP's FileLogger wrote {} transitions",
+        btlog.records.len()
+    );
     let lines: Vec<&str> = out.lines().collect();
     // The exact shape of a line.
     let first = lines.first().expect("the monitor printed transitions");
@@ -1073,4 +1077,57 @@ fn well_formed_payloads_decode_and_encode_back() {
         decode_recording_start(b"1797449175451208").unwrap(),
         1797449175451208
     );
+}
+
+/// Seeded mutations of the replies captured from behaviortreepy (the `groot2` fuzz corpus): bit flips,
+/// cuts, inserted and overwritten bytes, other type bytes. The fuzz entry (every decoder and its round
+/// trips) must neither panic nor fail a round trip on any of them.
+#[test]
+fn mutated_captured_replies_never_panic() {
+    use bt_builder::exec::SplitMix64;
+    let dir = root().join("fuzz/corpus/groot2");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    files.sort();
+    assert!(
+        files.len() >= 10,
+        "{} files in {}",
+        files.len(),
+        dir.display()
+    );
+    let mut rng = SplitMix64::new(15);
+    let types = b"TSBIRNUDAXrt?";
+    let mut runs = 0;
+    for f in &files {
+        let original = std::fs::read(f).unwrap();
+        bt_builder::fuzzing::groot2(&original);
+        for _ in 0..4000 {
+            let mut d = original.clone();
+            for _ in 0..1 + rng.next_u64() % 3 {
+                let at = if d.is_empty() {
+                    0
+                } else {
+                    (rng.next_u64() as usize) % d.len()
+                };
+                match rng.next_u64() % 6 {
+                    0 if !d.is_empty() => d[at] ^= 1 << (rng.next_u64() % 8),
+                    1 => d.truncate(at),
+                    2 => d.insert(at.min(d.len()), rng.next_u64() as u8),
+                    3 if !d.is_empty() => d[at] = rng.next_u64() as u8,
+                    4 if d.len() > 1 => d[1] = types[(rng.next_u64() as usize) % types.len()],
+                    _ if d.len() > 22 => {
+                        let n = 1 + (rng.next_u64() as usize) % 9;
+                        let cut = (22 + (rng.next_u64() as usize) % (d.len() - 22)).min(d.len());
+                        d.drain(cut..(cut + n).min(d.len()));
+                    }
+                    _ => {}
+                }
+            }
+            bt_builder::fuzzing::groot2(&d);
+            runs += 1;
+        }
+    }
+    assert_eq!(runs, files.len() * 4000);
 }

@@ -19,6 +19,12 @@ if ! "$PYTHON" -c 'import behaviortreepy' >/dev/null 2>&1; then
     || "$PYTHON" -m pip install --quiet --disable-pip-version-check --break-system-packages behaviortreepy==0.1.4
 fi
 
+# PyPI pyzmq, the ZeroMQ client the Groot2 tests write their own protocol client with (tests/groot2/).
+if ! "$PYTHON" -c 'import zmq' >/dev/null 2>&1; then
+  "$PYTHON" -m pip install --quiet --disable-pip-version-check pyzmq==27.3.0 \
+    || "$PYTHON" -m pip install --quiet --disable-pip-version-check --break-system-packages pyzmq==27.3.0
+fi
+
 # Unit and integration tests (the benchmarks are built by clippy --all-targets and run with cargo bench).
 cargo test --lib --bins --tests "$@"
 

@@ -268,13 +268,7 @@ fn escape(s: &str) -> String {
 }
 
 /// Writes `el` and its descendants (elements and non-blank text), leaving out attributes `drop` says so.
-fn write_element(
-    out: &mut String,
-    el: XNode<'_, '_>,
-    depth: usize,
-    drop: &dyn Fn(&str) -> bool,
-    extra: &[(&str, String)],
-) {
+fn write_element(out: &mut String, el: XNode<'_, '_>, depth: usize, drop: &dyn Fn(&str) -> bool) {
     let indent = "  ".repeat(depth);
     let tag = el.tag_name().name();
     let _ = write!(out, "{indent}<{tag}");
@@ -282,9 +276,6 @@ fn write_element(
         if !drop(a.name()) {
             let _ = write!(out, " {}=\"{}\"", a.name(), escape(a.value()));
         }
-    }
-    for (k, v) in extra {
-        let _ = write!(out, " {k}=\"{}\"", escape(v));
     }
     let kids: Vec<XNode<'_, '_>> = el
         .children()
@@ -302,7 +293,7 @@ fn write_element(
     out.push_str(">\n");
     for k in kids {
         if k.is_element() {
-            write_element(out, k, depth + 1, drop, &[]);
+            write_element(out, k, depth + 1, drop);
         }
     }
     let _ = writeln!(out, "{indent}</{tag}>");
@@ -336,10 +327,8 @@ pub fn importable_xml(xml: &str) -> Result<String, String> {
     let drop = |a: &str| a == "_uid" || a == "_fullpath";
     for e in elements(root) {
         match e.tag_name().name() {
-            "BehaviorTree" => {
-                if seen.insert(e.attribute("ID").unwrap_or("").to_string()) {
-                    write_element(&mut out, e, 1, &drop, &[]);
-                }
+            "BehaviorTree" if seen.insert(e.attribute("ID").unwrap_or("").to_string()) => {
+                write_element(&mut out, e, 1, &drop);
             }
             "TreeNodesModel" => {
                 let custom: Vec<XNode<'_, '_>> = elements(e)
@@ -356,7 +345,7 @@ pub fn importable_xml(xml: &str) -> Result<String, String> {
                 if !custom.is_empty() {
                     out.push_str("  <TreeNodesModel>\n");
                     for m in custom {
-                        write_element(&mut out, m, 2, &drop, &[]);
+                        write_element(&mut out, m, 2, &drop);
                     }
                     out.push_str("  </TreeNodesModel>\n");
                 }
@@ -521,7 +510,7 @@ pub fn annotate(xml: &str) -> Result<Annotated, String> {
     }
     let drop = |_: &str| false;
     for e in elements(root).filter(|e| e.tag_name().name() == "TreeNodesModel") {
-        write_element(&mut out, e, 1, &drop, &[]);
+        write_element(&mut out, e, 1, &drop);
     }
     out.push_str("</root>\n");
     Ok(Annotated { xml: out, nodes })
