@@ -1131,3 +1131,102 @@ fn mutated_captured_replies_never_panic() {
     }
     assert_eq!(runs, files.len() * 4000);
 }
+
+#[test]
+fn monitor_polls_statuses_when_not_recording() {
+    let (_, run) = served_run(TREE);
+    let port = free_port_pair();
+    let server = Groot2Server::start(&port.to_string(), &run.xml).unwrap();
+    let options = MonitorOptions {
+        use_recording: false,
+        ..fast()
+    };
+    let monitor = Monitor::start(&format!("127.0.0.1:{port}"), options).unwrap();
+    wait_until(Duration::from_secs(10), "a connection", || {
+        matches!(
+            monitor.state(),
+            ConnectionState::Connected { recording: false }
+        )
+    });
+    // Changes slower than the polls are all seen, each with its status before.
+    let changes = script(&[2, 5, 9], 12);
+    let mut got = Vec::new();
+    for &(uid, to) in &changes {
+        server.update(&[(uid, to)]);
+        wait_until(Duration::from_secs(5), "the change", || {
+            got.extend(monitor.take_transitions());
+            got.last()
+                .is_some_and(|t: &ObservedTransition| (t.uid, t.to) == (uid, to))
+        });
+    }
+    let seen: Vec<(u16, NodeStatus)> = got.iter().map(|t| (t.uid, t.to)).collect();
+    assert_eq!(seen, changes);
+    // A change undone before the next poll is not seen: polling's limit, which recording does not have.
+    server.update(&[(1, NodeStatus::Running), (1, NodeStatus::Idle)]);
+    std::thread::sleep(Duration::from_millis(200));
+    assert!(monitor.take_transitions().iter().all(|t| t.uid != 1));
+    server.stop();
+}
+
+/// A stand-in publisher (pyzmq) that serves a two-node tree and refuses recording, as a publisher without
+/// it would: the monitor falls back to polling STATUS and says so.
+const REFUSING_PUBLISHER: &str = r#"
+import struct, sys, zmq
+sock = zmq.Context().socket(zmq.REP)
+sock.bind("tcp://127.0.0.1:" + sys.argv[1])
+print("ready", flush=True)
+xml = b'<root BTCPP_format="4"><BehaviorTree ID="Main" _fullpath=""><Sequence name="s" _uid="1"><A name="a" _uid="2"/></Sequence></BehaviorTree></root>'
+polls = 0
+while True:
+    frames = sock.recv_multipart()
+    kind = chr(frames[0][1])
+    head = frames[0][:6] + b"0123456789abcdef"
+    if kind == "T":
+        sock.send_multipart([head, xml])
+    elif kind == "S":
+        polls += 1
+        sock.send_multipart([head, struct.pack("<HBHB", 1, 1 if polls > 20 else 0, 2, 0)])
+    else:
+        sock.send_multipart([b"error", b"Request not recognized"])
+"#;
+
+#[test]
+fn monitor_falls_back_to_statuses_when_recording_is_refused() {
+    let port = free_port_pair();
+    let child = Command::new(python())
+        .args(["-c", REFUSING_PUBLISHER, &port.to_string()])
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("python3 runs");
+    let mut child = Reap(child);
+    let out = lines_of(child.0.stdout.take().unwrap());
+    wait_for(
+        &out,
+        "ready",
+        Duration::from_secs(20),
+        "the stand-in publisher",
+    );
+    let monitor = Monitor::start(&format!("127.0.0.1:{port}"), fast()).unwrap();
+    wait_until(Duration::from_secs(10), "a connection", || {
+        matches!(
+            monitor.state(),
+            ConnectionState::Connected { recording: false }
+        )
+    });
+    let mut got = Vec::new();
+    wait_until(Duration::from_secs(10), "the root starting", || {
+        got.extend(monitor.take_transitions());
+        !got.is_empty()
+    });
+    assert_eq!(
+        (got[0].uid, got[0].path.as_str(), got[0].from, got[0].to),
+        (1, "s", NodeStatus::Idle, NodeStatus::Running)
+    );
+    let errors = monitor.take_errors();
+    assert!(
+        errors
+            .iter()
+            .any(|e| e.contains("recording is not supported")),
+        "{errors:?}"
+    );
+}

@@ -420,8 +420,14 @@ impl Worker {
             s.reached.clear();
             s.state = Some(ConnectionState::Connected { recording });
         }
-        let mut notifications =
-            Notifications::connect(client.host(), client.port().wrapping_add(1), timeout).ok();
+        // The PUB socket is optional (breakpoint notifications only): a short wait, so the recording buffer
+        // of a publisher without one does not overflow meanwhile.
+        let mut notifications = Notifications::connect(
+            client.host(),
+            client.port().wrapping_add(1),
+            timeout.min(Duration::from_millis(300)),
+        )
+        .ok();
         let mut last_blackboard: Option<Instant> = None;
         let mut last_error_shown = false;
         loop {
