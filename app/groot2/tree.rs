@@ -378,8 +378,9 @@ pub struct Annotated {
 }
 
 /// Annotates a BT.CPP v4 document (the project's export) as BT.CPP's publisher serves one: each
-/// `<SubTree>` is expanded into its own `<BehaviorTree ID=".." _fullpath="..">` instance, and every node
-/// gets a `_uid` in BT.CPP's creation order (depth-first, a subtree's nodes right after its `<SubTree>`
+/// `<SubTree>` is expanded into its own `<BehaviorTree ID=".." _fullpath="..">` instance, every node but a
+/// `<SubTree>` has a `name` (its tag when it had none, as BT.CPP writes it), and every node gets a `_uid`
+/// in BT.CPP's creation order (depth-first, a subtree's nodes right after its `<SubTree>`
 /// node). Errors: XML that does not parse, no main tree, a `<SubTree>` naming no tree, a subtree that
 /// contains itself, or more than 65,535 nodes.
 pub fn annotate(xml: &str) -> Result<Annotated, String> {
@@ -438,6 +439,10 @@ pub fn annotate(xml: &str) -> Result<Annotated, String> {
                 });
                 let indent = "  ".repeat(depth);
                 let mut line = format!("{indent}<{tag}");
+                // BT.CPP writes every node's instance name, the registration ID when it has none.
+                if tag != "SubTree" && el.attribute("name").is_none() {
+                    let _ = write!(line, " name=\"{}\"", escape(&tag));
+                }
                 for a in el.attributes() {
                     if a.name() != "_uid" && a.name() != "_fullpath" {
                         let _ = write!(line, " {}=\"{}\"", a.name(), escape(a.value()));
