@@ -54,7 +54,15 @@ pub fn run(a: &MonitorArgs) -> i32 {
     let mut connected_once = false;
     let mut last_state: Option<ConnectionState> = None;
     let mut first_start: Option<u64> = None;
+    let mut said: Option<String> = None;
     loop {
+        // Errors first (a lost connection, dropped transitions), then the state they led to.
+        for e in monitor.take_errors() {
+            if !e.starts_with("cannot connect") {
+                eprintln!("monitor: {e}");
+                said = Some(e);
+            }
+        }
         let state = monitor.state();
         if last_state.as_ref() != Some(&state) {
             match &state {
@@ -74,16 +82,15 @@ pub fn run(a: &MonitorArgs) -> i32 {
                 ConnectionState::Connecting {
                     last_error: Some(e),
                 } => {
-                    eprintln!("monitor: {e}; connecting again")
+                    if said.as_ref() == Some(e) {
+                        eprintln!("monitor: connecting again");
+                    } else {
+                        eprintln!("monitor: {e}; connecting again");
+                    }
                 }
                 ConnectionState::Connecting { last_error: None } => {}
             }
             last_state = Some(state);
-        }
-        for e in monitor.take_errors() {
-            if !e.contains("cannot connect") {
-                eprintln!("monitor: {e}");
-            }
         }
         if !print(&monitor.take_transitions(), &mut first_start, a.json) {
             return EXIT_OK;
