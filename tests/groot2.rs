@@ -663,6 +663,10 @@ fn project_server_with_a_python_client_written_from_the_protocol_header() {
         v["unknown_type"],
         serde_json::json!(["error", "Request not recognized"])
     );
+    assert_eq!(
+        v["no_payload"],
+        serde_json::json!(["error", "must be 2 parts message"])
+    );
     server.stop();
 }
 

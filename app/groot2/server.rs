@@ -11,8 +11,7 @@
 
 use super::client::{endpoint, frames_of, message_of, parse_address, runtime};
 use super::protocol::{
-    self, BlackboardTable, NodeState, NodeStatus, ReplyHeader, Request, RequestType, Transition,
-    TreeId,
+    self, BlackboardTable, NodeState, NodeStatus, ReplyHeader, RequestType, Transition, TreeId,
 };
 use super::tree::{annotate, parse_served_tree};
 use crate::exec::{Event, Executor, State};
@@ -320,17 +319,28 @@ fn serve(
 
 /// The reply frames to one request, as BT.CPP's publisher would give them for this state.
 fn answer(s: &mut ServerState, frames: &[Vec<u8>]) -> Vec<Vec<u8>> {
-    let refs: Vec<&[u8]> = frames.iter().map(Vec::as_slice).collect();
-    let Request { header, payload } = match protocol::decode_request(&refs) {
-        Ok(r) => r,
-        Err(
-            protocol::ProtocolError::MissingPayload(_)
-            | protocol::ProtocolError::ExtraFrames { .. },
-        ) => return protocol::encode_error("must be 2 parts message"),
-        Err(protocol::ProtocolError::UnknownType(_)) => {
-            return protocol::encode_error("Request not recognized")
+    // As BT.CPP's publisher reads a request: a 6-byte header (the protocol byte is not checked), a known
+    // type, exactly two frames for the types that take a payload, extra frames ignored for the others.
+    let Some(first) = frames
+        .first()
+        .filter(|f| f.len() == protocol::REQUEST_HEADER_LEN)
+    else {
+        return protocol::encode_error("wrong request header");
+    };
+    let Some(kind) = RequestType::from_byte(first[1]) else {
+        return protocol::encode_error("Request not recognized");
+    };
+    let header = protocol::RequestHeader {
+        kind,
+        id: u32::from_le_bytes([first[2], first[3], first[4], first[5]]),
+    };
+    let payload = if kind.takes_payload() {
+        if frames.len() != 2 {
+            return protocol::encode_error("must be 2 parts message");
         }
-        Err(_) => return protocol::encode_error("wrong request header"),
+        Some(frames[1].clone())
+    } else {
+        None
     };
     let head = ReplyHeader {
         request: header,

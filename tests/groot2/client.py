@@ -5,9 +5,10 @@ socket), for tests/groot2.rs to check BT Builder's server without BT Builder's o
     client.py PORT SECONDS
 
 Asks FULLTREE, STATUS, TOGGLE_RECORDING start, then polls GET_TRANSITIONS every 20 ms for SECONDS, then
-STATUS, BLACKBOARD "Main", HOOKS_DUMP and two malformed requests, and prints one JSON object:
+STATUS, BLACKBOARD "Main", HOOKS_DUMP and three malformed requests, and prints one JSON object:
     {"xml", "tree_id", "status_before": [[uid, byte]...], "start_us", "transitions": [[us, uid, status]...],
-     "status_after": [...], "blackboard": hex, "hooks": text, "bad_header": [frames], "unknown_type": [frames]}
+     "status_after": [...], "blackboard": hex, "hooks": text, "bad_header": [frames], "unknown_type": [frames],
+     "no_payload": [frames]}
 Prints `recording` on standard error once recording is on. Exit status 1 on a reply that breaks the
 protocol (the reason on standard error), 2 when pyzmq is missing.
 """
@@ -90,6 +91,7 @@ def main():
     out["hooks"] = hooks.decode()
     out["bad_header"] = [f.decode("latin-1") for f in request(None, raw_header=b"\x02T\x00\x00\x00")]
     out["unknown_type"] = [f.decode("latin-1") for f in request(None, raw_header=struct.pack("<BBI", PROTOCOL, ord("Q"), 7))]
+    out["no_payload"] = [f.decode("latin-1") for f in request(None, raw_header=struct.pack("<BBI", PROTOCOL, ord("r"), 8))]
     if len(tree_ids) != 1:
         raise Broken(f"the tree id changed: {sorted(tree_ids)}")
     out["tree_id"] = tree_ids.pop()
