@@ -1234,3 +1234,59 @@ fn monitor_falls_back_to_statuses_when_recording_is_refused() {
         "{errors:?}"
     );
 }
+
+#[test]
+fn server_statuses_can_be_set_without_transitions() {
+    let (_, run) = served_run(TREE);
+    let port = free_port_pair();
+    let server = Groot2Server::start(&port.to_string(), &run.xml).unwrap();
+    let mut client =
+        bt_builder::groot2::Client::connect(&format!("127.0.0.1:{port}"), Duration::from_secs(5))
+            .unwrap();
+    client.start_recording().unwrap();
+    server.update(&[(2, NodeStatus::Running)]);
+    server.set_statuses(&[NodeState {
+        uid: 3,
+        status: NodeStatus::Idle,
+        idle_from: Some(NodeStatus::Failure),
+    }]);
+    let (_, states) = client.status().unwrap();
+    assert_eq!(states[1].status, NodeStatus::Running);
+    assert_eq!(states[2].byte(), 13);
+    let (id, ts) = client.transitions().unwrap();
+    assert_eq!(id, server.tree_id());
+    assert_eq!(
+        ts.iter().map(|t| (t.uid, t.status)).collect::<Vec<_>>(),
+        [(2, NodeStatus::Running)]
+    );
+    // Requests BT.CPP's publisher refuses, refused the same way.
+    let e = client
+        .request(RequestType::ToggleRecording, Some(b"pause"))
+        .unwrap_err();
+    assert!(e.to_string().contains("'start' or 'stop'"), "{e}");
+    let e = client
+        .insert_hooks(&[protocol::Hook::breakpoint(2)])
+        .unwrap_err();
+    assert!(
+        e.to_string().contains("breakpoints are not supported"),
+        "{e}"
+    );
+    assert_eq!(client.hooks().unwrap().1, Vec::new());
+    client.remove_all_hooks().unwrap();
+    client.stop_recording().unwrap();
+    server.stop();
+    // A stopped server: the next request times out and the connection is closed.
+    let e = client.status().unwrap_err();
+    assert!(
+        matches!(
+            e,
+            bt_builder::groot2::ClientError::Timeout(_)
+                | bt_builder::groot2::ClientError::Transport(_)
+        ),
+        "{e}"
+    );
+    assert_eq!(
+        client.status().unwrap_err(),
+        bt_builder::groot2::ClientError::Closed
+    );
+}

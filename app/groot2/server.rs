@@ -230,6 +230,17 @@ impl ServerHandle {
         }
     }
 
+    /// Sets statuses without recording transitions (the app jumping to another tick, say); `idle_from` is
+    /// kept as given. Unknown uids are ignored.
+    pub fn set_statuses(&self, states: &[NodeState]) {
+        let mut s = self.lock();
+        for st in states {
+            if let Some(&i) = s.index.get(&st.uid) {
+                s.states[i] = *st;
+            }
+        }
+    }
+
     /// Sets (or replaces) the blackboard served under `name` (an empty table is served as nil).
     pub fn set_blackboard(&self, name: &str, table: BlackboardTable) {
         self.lock().blackboards.insert(name.to_string(), table);
