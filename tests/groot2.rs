@@ -1290,3 +1290,31 @@ fn server_statuses_can_be_set_without_transitions() {
         bt_builder::groot2::ClientError::Closed
     );
 }
+
+#[test]
+fn monitor_says_when_a_slow_poll_lost_btcpp_transitions() {
+    let dir = std::env::temp_dir().join(format!("bt-groot2-slow-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let port = free_port_pair();
+    let (mut publisher, _out) = start_publisher(port, &dir.join("slow.btlog"), 0, &["--forever"]);
+    // BT.CPP keeps 1,000 transitions; this tree makes more than that between two polls 1.5 s apart.
+    let options = MonitorOptions {
+        poll_interval: Duration::from_millis(1500),
+        blackboard_interval: None,
+        ..fast()
+    };
+    let monitor = Monitor::start(&format!("127.0.0.1:{port}"), options).unwrap();
+    let mut errors = Vec::new();
+    let mut batch = Vec::new();
+    wait_until(Duration::from_secs(15), "the warning and the batch", || {
+        errors.extend(monitor.take_errors());
+        batch.extend(monitor.take_transitions());
+        errors
+            .iter()
+            .any(|e| e.contains("some were probably dropped"))
+            && batch.len() >= 1000
+    });
+    drop(publisher.0.stdin.take());
+    assert!(publisher.0.wait().unwrap().success());
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -450,6 +450,7 @@ impl Worker {
             }
             // Transitions.
             let mut seen = Vec::new();
+            let mut resync: Option<BTreeMap<u16, NodeStatus>> = None;
             if recording {
                 let (id, ts) = match client.transitions() {
                     Ok(t) => t,
@@ -458,9 +459,10 @@ impl Worker {
                 if id != tree_id {
                     return End::NewTree;
                 }
-                if ts.len() >= PUBLISHER_TRANSITION_BUFFER {
+                let overflow = ts.len() >= PUBLISHER_TRANSITION_BUFFER;
+                if overflow {
                     self.lock().errors.push(format!(
-                        "{} transitions in one poll: the publisher keeps at most {PUBLISHER_TRANSITION_BUFFER}, some were probably dropped",
+                        "{} transitions in one poll: the publisher keeps at most {PUBLISHER_TRANSITION_BUFFER}, some were probably dropped; statuses read again",
                         ts.len()
                     ));
                 }
@@ -475,6 +477,19 @@ impl Worker {
                         from,
                         to: t.status,
                     });
+                }
+                if overflow {
+                    // What was dropped left the tracked statuses behind: take the publisher's.
+                    match client.status() {
+                        Ok((id, states)) if id == tree_id => {
+                            let r: BTreeMap<u16, NodeStatus> =
+                                states.iter().map(|s| (s.uid, s.status)).collect();
+                            current = r.clone();
+                            resync = Some(r);
+                        }
+                        Ok(_) => return End::NewTree,
+                        Err(e) => return e.into(),
+                    }
                 }
             } else {
                 let (id, states) = match client.status() {
@@ -548,6 +563,9 @@ impl Worker {
                 let mut s = self.lock();
                 for t in &seen {
                     s.statuses.insert(t.uid, t.to);
+                }
+                if let Some(r) = &resync {
+                    s.statuses = r.clone();
                 }
                 s.transitions.extend(seen);
                 if let Some(b) = boards {
