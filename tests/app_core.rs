@@ -398,3 +398,67 @@ fn save_environment_writes_the_scene_folders_file_atomically() {
     assert!(e.contains("choose one"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A free loopback port whose next port is free too (a Groot2 publisher binds both).
+fn free_port_pair() -> u16 {
+    for _ in 0..200 {
+        let a = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+        let p = a.local_addr().unwrap().port();
+        if p < u16::MAX && std::net::TcpListener::bind(("127.0.0.1", p + 1)).is_ok() {
+            return p;
+        }
+    }
+    panic!("no two free consecutive loopback ports");
+}
+
+#[test]
+fn the_app_watches_a_live_btcpp_tree_over_the_groot2_protocol() {
+    use bt_builder::btlog::Status;
+    use bt_builder::exec::{Executor, Options};
+    use bt_builder::format::{btcpp, mdsl};
+    use bt_builder::groot2::{Groot2Server, NodeStatus, ServedRun};
+    let tree = mdsl::parse(
+        "root {\n    sequence {\n        action [MoveTo, \"table_area\"]\n        action [PickUp, \"cup\", \"table\", \"table_area\"]\n    }\n}\n",
+    )
+    .unwrap();
+    let exec = Executor::new(&tree, Options::seeded(1)).unwrap();
+    let run = ServedRun::new(&tree, &exec, &btcpp::ExportOptions::default()).unwrap();
+    let port = free_port_pair();
+    let server = Groot2Server::start(&port.to_string(), &run.xml).unwrap();
+    let mut c = core();
+    c.apply(Command::ConnectBtcpp(format!("127.0.0.1:{port}")))
+        .unwrap();
+    // The tree arrives, then every change the server publishes.
+    poll_until(&mut c, |c| {
+        c.log_view().is_some_and(|v| v.log().nodes.len() >= 3)
+            && c.live()
+                .is_some_and(|l| l.state.starts_with("connected: every"))
+    });
+    let uids: Vec<u16> = c
+        .log_view()
+        .unwrap()
+        .log()
+        .nodes
+        .iter()
+        .map(|n| n.uid)
+        .collect();
+    let changes: Vec<(u16, NodeStatus)> = uids
+        .iter()
+        .flat_map(|&u| [(u, NodeStatus::Running), (u, NodeStatus::Success)])
+        .collect();
+    server.update(&changes);
+    poll_until(&mut c, |c| {
+        c.log_view().unwrap().log().transitions.len() >= changes.len()
+    });
+    let v = c.log_view().unwrap();
+    assert_eq!(v.log().transitions.len(), changes.len());
+    for (t, (uid, to)) in v.log().transitions.iter().zip(&changes) {
+        assert_eq!(t.uid, *uid);
+        assert_eq!(t.to.name(), to.name());
+    }
+    // The cursor follows the newest transition: every node shows SUCCESS.
+    assert!(v.statuses().iter().all(|(_, s)| *s == Status::Success));
+    c.apply(Command::CloseLog).unwrap();
+    assert!(c.live().is_none() && c.log_view().is_none());
+    server.stop();
+}

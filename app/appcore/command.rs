@@ -88,8 +88,19 @@ pub enum Command {
         /// Its bytes.
         bytes: Vec<u8>,
     },
-    /// Closes the log window.
+    /// Closes the log window (and a live connection).
     CloseLog,
+    /// Watches a running BehaviorTree.CPP tree (`Groot2Publisher`) at `HOST:PORT` in the log window.
+    ConnectBtcpp(String),
+    /// Sets or removes a breakpoint on a watched node (through the protocol's hooks).
+    BtcppBreakpoint(u16),
+    /// Lets a watched node stopped at its breakpoint go on with SUCCESS (`true`) or FAILURE.
+    BtcppRelease {
+        /// The node.
+        uid: u16,
+        /// The result it reports.
+        success: bool,
+    },
     /// Shows the log at this time (seconds since its start).
     LogCursor(f64),
     /// Moves the log's cursor to the next (`true`) or previous filtered transition.
@@ -263,7 +274,47 @@ impl AppCore {
                 }
                 Err(e) => return self.fail(e),
             },
-            Command::CloseLog => self.log_view = None,
+            Command::CloseLog => {
+                self.log_view = None;
+                #[cfg(not(target_arch = "wasm32"))]
+                if let Some(mut l) = self.live.take() {
+                    l.stop();
+                }
+            }
+            #[cfg(not(target_arch = "wasm32"))]
+            Command::ConnectBtcpp(addr) => {
+                if let Some(mut l) = self.live.take() {
+                    l.stop();
+                }
+                let l = match super::Live::connect(&addr) {
+                    Ok(l) => l,
+                    Err(e) => return self.fail(format!("Cannot watch {addr}: {e}")),
+                };
+                self.status = format!("Watching the BehaviorTree.CPP tree at {}…", l.address);
+                self.log_view = None;
+                self.live = Some(l);
+            }
+            #[cfg(target_arch = "wasm32")]
+            Command::ConnectBtcpp(_) => {
+                return self.fail(
+                    "watching a BehaviorTree.CPP tree needs the desktop app (ZeroMQ is not available in a browser)"
+                        .into(),
+                )
+            }
+            #[cfg(not(target_arch = "wasm32"))]
+            Command::BtcppBreakpoint(uid) => match &mut self.live {
+                Some(l) => l.toggle_breakpoint(uid),
+                None => return self.fail("no BehaviorTree.CPP tree is watched".into()),
+            },
+            #[cfg(not(target_arch = "wasm32"))]
+            Command::BtcppRelease { uid, success } => match &mut self.live {
+                Some(l) => l.release(uid, success),
+                None => return self.fail("no BehaviorTree.CPP tree is watched".into()),
+            },
+            #[cfg(target_arch = "wasm32")]
+            Command::BtcppBreakpoint(_) | Command::BtcppRelease { .. } => {
+                return self.fail("no BehaviorTree.CPP tree is watched".into())
+            }
             Command::LogCursor(t) => {
                 if let Some(v) = &mut self.log_view {
                     v.cursor = t.clamp(0.0, v.log().end());

@@ -41,6 +41,19 @@ impl LogView {
         })
     }
 
+    /// A view of a live tree (no transitions yet; the live monitor adds them).
+    pub fn live(address: &str, log: BtLog) -> LogView {
+        LogView {
+            name: format!("live at {address}"),
+            sessions: vec![log],
+            session: 0,
+            cursor: 0.0,
+            node_filter: String::new(),
+            from: None,
+            to: None,
+        }
+    }
+
     /// The session shown.
     pub fn log(&self) -> &BtLog {
         &self.sessions[self.session.min(self.sessions.len() - 1)]

@@ -14,6 +14,8 @@ mod command;
 mod document;
 mod files;
 mod links;
+#[cfg(not(target_arch = "wasm32"))]
+mod live;
 mod logview;
 mod run_state;
 mod session;
@@ -24,6 +26,8 @@ pub use chat::{ChatSession, ChatState, Entry as ChatEntry, ModelSettings, Provid
 pub use command::{Command, TreeEdit};
 pub use document::{changed_between, Document};
 pub use links::{DemoLink, NodeSummary, RunSummary};
+#[cfg(not(target_arch = "wasm32"))]
+pub use live::Live;
 pub use logview::LogView;
 pub use run_state::{Frame, PerceptionKind, RunState};
 pub use session::Session;
@@ -181,6 +185,9 @@ pub struct AppCore {
     scene_edited: bool,
     /// A BehaviorTree.CPP log opened for replay (its own window).
     log_view: Option<LogView>,
+    /// A running BehaviorTree.CPP tree watched over the Groot2 protocol (it fills `log_view`).
+    #[cfg(not(target_arch = "wasm32"))]
+    live: Option<Live>,
     /// What the last demo link could not do.
     link_problems: Vec<String>,
     /// Bumped whenever the scene changes (opened, edited): the world is rebuilt.
@@ -290,6 +297,8 @@ impl AppCore {
             events: Vec::new(),
             link_problems: Vec::new(),
             log_view: None,
+            #[cfg(not(target_arch = "wasm32"))]
+            live: None,
             undo_kinds: Vec::new(),
             redo_kinds: Vec::new(),
             scene_undo: Vec::new(),
@@ -394,6 +403,12 @@ impl AppCore {
     /// Counts documents opened, to tell a new document's revisions from the old one's.
     fn doc_generation(&self) -> u64 {
         self.doc_gen
+    }
+
+    /// The live connection to a BehaviorTree.CPP tree, if there is one.
+    #[cfg(not(target_arch = "wasm32"))]
+    pub fn live(&self) -> Option<&Live> {
+        self.live.as_ref()
     }
 
     /// The BehaviorTree.CPP log opened for replay, if one is.
@@ -541,11 +556,16 @@ impl AppCore {
         self.sync();
         self.poll_visual();
         let mut again = false;
+        #[cfg(not(target_arch = "wasm32"))]
+        if let Some(l) = &mut self.live {
+            l.poll(&mut self.log_view);
+            again = true;
+        }
         if let Some(r) = &mut self.run {
             let wake = self.wake.clone().unwrap_or_else(|| Arc::new(|| {}));
             ask::sync(r, &self.backends, wake);
             r.advance(dt, &self.breakpoints);
-            again = r.playing;
+            again |= r.playing;
         }
         self.autosave(now);
         again
@@ -626,6 +646,13 @@ impl AppCore {
         self.replace_document(Document::new(scene, dir, None));
     }
 }
+
+/// Where `Groot2Publisher` listens by default (BehaviorTree.CPP's port), for the Connect window.
+#[cfg(not(target_arch = "wasm32"))]
+pub const BTCPP_ADDRESS: &str = crate::groot2::DEFAULT_ADDRESS;
+/// Where `Groot2Publisher` listens by default (BehaviorTree.CPP's port), for the Connect window.
+#[cfg(target_arch = "wasm32")]
+pub const BTCPP_ADDRESS: &str = "127.0.0.1:1667";
 
 /// How often (seconds of app time) the session is written when something changed.
 pub const AUTOSAVE_SECONDS: f64 = 2.0;

@@ -167,6 +167,11 @@ pub enum LogSource {
     FileLogger2,
     /// A FileLogger2 file of BT.CPP 4.2 (no magic, 8-byte packed records).
     FileLogger2Packed,
+    /// Transitions watched live over the Groot2 protocol (the app's monitor), not read from a file.
+    Live {
+        /// The publisher's address.
+        address: String,
+    },
     /// One session of a SqliteLogger database.
     Sqlite {
         /// The session's `session_id`.

@@ -29,6 +29,7 @@ fn describe(log: &BtLog) -> String {
     match &log.source {
         LogSource::FileLogger2 => "BT.CPP FileLogger2 (4.3 and later)".into(),
         LogSource::FileLogger2Packed => "BT.CPP FileLogger2 (4.2, packed records)".into(),
+        LogSource::Live { address } => format!("watched live at {address}"),
         LogSource::Sqlite { session, date } => {
             format!("BT.CPP SqliteLogger, session {session} ({date})")
         }

@@ -338,6 +338,14 @@ impl BtApp {
                 }
                 #[cfg(target_arch = "wasm32")]
                 super::web_browser::file_menu(ui, &mut self.web, core, out);
+                if ui
+                    .button("Connect to BehaviorTree.CPP…")
+                    .on_hover_text("Watch a running BehaviorTree.CPP tree (Groot2Publisher): live statuses, transitions, blackboards, breakpoints")
+                    .clicked()
+                {
+                    ui.close();
+                    self.log_window.connect = Some(crate::appcore::BTCPP_ADDRESS.into());
+                }
                 if ui.button("Open the cafe demo").clicked() {
                     ui.close();
                     out.push(Command::OpenDemo);

@@ -5,6 +5,53 @@
 use crate::appcore::{AppCore, Command};
 use crate::btlog::Status;
 
+/// A live connection's state, its errors, the nodes stopped at a breakpoint (with Release buttons) and
+/// the blackboards.
+#[cfg(not(target_arch = "wasm32"))]
+fn live_header(ui: &mut egui::Ui, l: &crate::appcore::Live, out: &mut Vec<Command>) {
+    ui.label(&l.state);
+    if l.hooks_supported == Some(false) {
+        ui.weak("This publisher takes no breakpoints.");
+    }
+    for e in l.errors.iter().rev().take(3) {
+        ui.colored_label(colour(Status::Failure), e);
+    }
+    for &uid in &l.reached {
+        ui.horizontal(|ui| {
+            ui.colored_label(
+                colour(Status::Running),
+                format!("stopped at the breakpoint of node {uid}"),
+            );
+            if ui.button("Go on: SUCCESS").clicked() {
+                out.push(Command::BtcppRelease { uid, success: true });
+            }
+            if ui.button("Go on: FAILURE").clicked() {
+                out.push(Command::BtcppRelease {
+                    uid,
+                    success: false,
+                });
+            }
+        });
+    }
+    if !l.blackboards.is_empty() {
+        egui::CollapsingHeader::new(format!("Blackboards ({})", l.blackboards.len()))
+            .id_salt("btlog_blackboards")
+            .show(ui, |ui| {
+                for (name, table) in &l.blackboards {
+                    ui.strong(name);
+                    egui::Grid::new(("bb", name)).striped(true).show(ui, |ui| {
+                        for (k, v) in table {
+                            ui.label(k);
+                            ui.monospace(v.to_string());
+                            ui.end_row();
+                        }
+                    });
+                }
+            });
+    }
+    ui.separator();
+}
+
 fn colour(s: Status) -> egui::Color32 {
     match s {
         Status::Idle => egui::Color32::GRAY,
@@ -21,11 +68,65 @@ pub struct LogWindow {
     node: String,
     from: String,
     to: String,
+    /// The "Connect to BehaviorTree.CPP" window is open, with the address typed.
+    pub connect: Option<String>,
 }
 
 impl LogWindow {
+    /// The "Connect to BehaviorTree.CPP" window: the address of a process running `Groot2Publisher`.
+    fn connect_window(&mut self, ctx: &egui::Context, out: &mut Vec<Command>) {
+        let Some(addr) = &mut self.connect else {
+            return;
+        };
+        let mut open = true;
+        let mut go = false;
+        egui::Window::new("Connect to BehaviorTree.CPP")
+            .open(&mut open)
+            .collapsible(false)
+            .show(ctx, |ui| {
+                ui.label("A process running BT::Groot2Publisher (a ROS 2 robot, a test program):");
+                ui.horizontal(|ui| {
+                    ui.label("Host:port");
+                    let r = ui.text_edit_singleline(addr);
+                    if r.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter)) {
+                        go = true;
+                    }
+                });
+                #[cfg(target_arch = "wasm32")]
+                ui.weak("The browser build cannot open ZeroMQ connections: use the desktop app.");
+                if ui.button("Connect").clicked() {
+                    go = true;
+                }
+            });
+        if go {
+            out.push(Command::ConnectBtcpp(addr.trim().to_string()));
+            self.connect = None;
+        } else if !open {
+            self.connect = None;
+        }
+    }
+
     /// Draws the window when a log is open; what the user does goes into `out`.
     pub fn show(&mut self, ctx: &egui::Context, core: &AppCore, out: &mut Vec<Command>) {
+        self.connect_window(ctx, out);
+        #[cfg(not(target_arch = "wasm32"))]
+        if core.log_view().is_none() {
+            if let Some(l) = core.live() {
+                let mut open = true;
+                egui::Window::new(format!("BehaviorTree.CPP at {}", l.address))
+                    .id(egui::Id::new("btlog_window"))
+                    .open(&mut open)
+                    .show(ctx, |ui| {
+                        ui.label(&l.state);
+                        for e in &l.errors {
+                            ui.colored_label(colour(Status::Failure), e);
+                        }
+                    });
+                if !open {
+                    out.push(Command::CloseLog);
+                }
+            }
+        }
         let Some(v) = core.log_view() else {
             return;
         };
@@ -36,6 +137,10 @@ impl LogWindow {
             .open(&mut open)
             .default_size([560.0, 520.0])
             .show(ctx, |ui| {
+                #[cfg(not(target_arch = "wasm32"))]
+                if let Some(l) = core.live() {
+                    live_header(ui, l, out);
+                }
                 if v.sessions.len() > 1 {
                     ui.horizontal(|ui| {
                         ui.label("Session");
@@ -108,6 +213,17 @@ impl LogWindow {
                             let s = statuses.iter().find(|(u, _)| *u == n.uid).map(|x| x.1).unwrap_or(Status::Idle);
                             ui.horizontal(|ui| {
                                 ui.add_space(depth as f32 * 10.0);
+                                #[cfg(not(target_arch = "wasm32"))]
+                                if let Some(l) = core.live().filter(|l| l.hooks_supported != Some(false)) {
+                                    let on = l.breakpoints.contains(&n.uid);
+                                    if ui
+                                        .selectable_label(on, "⏸")
+                                        .on_hover_text("Breakpoint: the robot's tree stops before this node (Groot2's hooks)")
+                                        .clicked()
+                                    {
+                                        out.push(Command::BtcppBreakpoint(n.uid));
+                                    }
+                                }
                                 ui.colored_label(colour(s), "●");
                                 ui.label(format!("{} ({})", n.name, n.kind)).on_hover_text(format!("uid {} · {} · {}", n.uid, n.path, s.name()));
                             });
