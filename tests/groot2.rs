@@ -1083,13 +1083,14 @@ fn well_formed_payloads_decode_and_encode_back() {
     );
 }
 
-/// Seeded mutations of the replies captured from behaviortreepy (the `groot2` fuzz corpus): bit flips,
+/// Seeded mutations of the replies captured from behaviortreepy (`tests/groot2/replies/`, also in the
+/// `groot2` fuzz corpus): bit flips,
 /// cuts, inserted and overwritten bytes, other type bytes. The fuzz entry (every decoder and its round
 /// trips) must neither panic nor fail a round trip on any of them.
 #[test]
 fn mutated_captured_replies_never_panic() {
     use bt_builder::exec::SplitMix64;
-    let dir = root().join("fuzz/corpus/groot2");
+    let dir = root().join("tests/groot2/replies");
     let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
         .unwrap()
         .map(|e| e.unwrap().path())

@@ -2,7 +2,7 @@
 """Captures real Groot2 replies from BehaviorTree.CPP (PyPI behaviortreepy 0.1.4) with pyzmq, for the kept
 fuzz corpus of the `groot2` target (app/fuzzing.rs):
 
-    python3 tests/groot2/capture.py fuzz/corpus/groot2
+    python3 tests/groot2/capture.py tests/groot2/replies && cp tests/groot2/replies/* fuzz/corpus/groot2/
 
 Runs tests/groot2/publish.py's tree (42 nodes) with a Groot2Publisher on a free loopback port, ticks it and
 asks FULLTREE, STATUS, TOGGLE_RECORDING start, GET_TRANSITIONS, BLACKBOARD, HOOK_INSERT, HOOKS_DUMP,
