@@ -563,3 +563,23 @@ fn compare_with_a_version_marks_only_what_changed_since_it() {
     assert_eq!(doc.tree().node(id).kind.keyword(), "wait");
     h.get_by_label("Compare…");
 }
+
+#[test]
+fn after_the_first_launch_demo_the_text_panel_shows_the_documents_text() {
+    // Version 1 has the shipped tree's structure but not its comment: the panel must show the document's
+    // text, not keep the shipped file's.
+    let (_server, h) = first_launch();
+    let text = h.state().document().text.clone();
+    assert!(
+        !text.trim_start().starts_with("/*"),
+        "v1 is the compiled text"
+    );
+    assert!(
+        h.query_by_value(&text).is_some(),
+        "the MDSL panel shows the document's text"
+    );
+    assert!(
+        !h.state().document().is_dirty(),
+        "nothing unsaved after the demo"
+    );
+}

@@ -15,12 +15,14 @@ use crate::sim::{head_camera_at, scene_of_snapshot};
 use crate::tree::NodeId;
 use std::sync::Arc;
 
-/// The MDSL text panel's own state: the text as typed (the core's text is taken over when the tree
-/// changes elsewhere, unless the user is typing), and the soft-wrap toggle (kept in egui's memory).
+/// The MDSL text panel's own state: the text as typed (the core's text is taken over whenever it differs
+/// from what the panel last took or sent, unless the user is typing), and the soft-wrap toggle (kept in
+/// egui's memory).
 #[derive(Default)]
 pub struct TextPanel {
     text: String,
-    revision: Option<u64>,
+    /// The core's text as the panel last took it or sent it.
+    synced: Option<String>,
     editing: bool,
     /// Wrap long lines to the panel instead of scrolling sideways.
     pub wrap: bool,
@@ -29,10 +31,10 @@ pub struct TextPanel {
 impl TextPanel {
     pub fn show(&mut self, ui: &mut egui::Ui, core: &AppCore, out: &mut Vec<Command>) {
         let doc = core.document();
-        if self.revision != Some(doc.revision) && !self.editing {
+        if self.synced.as_deref() != Some(doc.text.as_str()) && !self.editing {
             self.text = doc.text.clone();
+            self.synced = Some(doc.text.clone());
         }
-        self.revision = Some(doc.revision);
         ui.horizontal(|ui| {
             ui.heading("Tree (MDSL)");
             if doc.is_dirty() {
@@ -109,6 +111,7 @@ impl TextPanel {
                 );
                 self.editing = r.has_focus();
                 if r.changed() {
+                    self.synced = Some(self.text.clone());
                     out.push(Command::SetTreeText(self.text.clone()));
                 }
             });
