@@ -2,6 +2,7 @@
 //! drive it: edits, undo, derived state rebuilt from revisions, breakpoints that follow their node, the
 //! conversation from a recording, "run this version", and the world-state view of a finished run.
 
+use crate::support::net::free_port_pair;
 use bt_builder::appcore::{world_view, AppCore, ChatEntry, Command, ProviderKind, StartOptions};
 use bt_builder::tree::NodeId;
 use std::time::{Duration, Instant};
@@ -397,18 +398,6 @@ fn save_environment_writes_the_scene_folders_file_atomically() {
     let e = b.apply(Command::SaveEnvironment(None)).unwrap_err();
     assert!(e.contains("choose one"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
-}
-
-/// A free loopback port whose next port is free too (a Groot2 publisher binds both).
-fn free_port_pair() -> u16 {
-    for _ in 0..200 {
-        let a = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
-        let p = a.local_addr().unwrap().port();
-        if p < u16::MAX && std::net::TcpListener::bind(("127.0.0.1", p + 1)).is_ok() {
-            return p;
-        }
-    }
-    panic!("no two free consecutive loopback ports");
 }
 
 #[test]
