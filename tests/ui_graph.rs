@@ -2,6 +2,7 @@
 //! state colours. Graph nodes carry no AccessKit nodes, so the pointer is driven at the screen rectangles
 //! the editor reports (`GraphEditor::node_rect`) and the results are read from the returned actions.
 
+use bt_builder::appcore::TreeEdit;
 use bt_builder::exec::State;
 use bt_builder::tree::{Arg, Call, Count, Editor, Node, NodeId, NodeKind, Tree};
 use bt_builder::ui::graph::{
@@ -156,7 +157,7 @@ fn save_png(h: &mut Harness<'_, Fixture>, name: &str) {
 fn moves(f: &Fixture) -> Vec<GraphAction> {
     f.actions
         .iter()
-        .filter(|a| matches!(a, GraphAction::Move { .. }))
+        .filter(|a| matches!(a, GraphAction::Edit(TreeEdit::Move { .. })))
         .cloned()
         .collect()
 }
@@ -278,11 +279,11 @@ fn dragging_the_second_child_left_of_the_first_moves_it_to_index_0() {
     drag(&mut h, from, to);
     assert_eq!(
         moves(h.state()),
-        vec![GraphAction::Move {
+        vec![GraphAction::Edit(TreeEdit::Move {
             node: ids.holding,
             parent: ids.seq,
             index: 0
-        }]
+        })]
     );
     // The action is what Editor::move_node expects: applying it swaps the two children.
     let mut ed = Editor::new(h.state().tree.clone());
@@ -309,11 +310,11 @@ fn dragging_right_of_the_last_child_and_onto_a_composite() {
     drag(&mut h, from, Pos2::new(last.right() - 3.0, last.center().y));
     assert_eq!(
         moves(h.state()),
-        vec![GraphAction::Move {
+        vec![GraphAction::Edit(TreeEdit::Move {
             node: ids.pick,
             parent: ids.seq,
             index: 3
-        }]
+        })]
     );
 
     // Onto the sequence itself: the node from under the retry becomes its last child.
@@ -323,11 +324,11 @@ fn dragging_right_of_the_last_child_and_onto_a_composite() {
     drag(&mut h, from, to);
     assert_eq!(
         moves(h.state()),
-        vec![GraphAction::Move {
+        vec![GraphAction::Edit(TreeEdit::Move {
             node: ids.place,
             parent: ids.seq,
             index: 3
-        }]
+        })]
     );
 }
 
@@ -382,7 +383,9 @@ fn right_click_delete_yields_delete() {
     h.get_by_label("Delete").click();
     h.run_steps(3);
     let f = h.state();
-    assert!(f.actions.contains(&GraphAction::Delete(ids.holding)));
+    assert!(f
+        .actions
+        .contains(&GraphAction::Edit(TreeEdit::Delete(ids.holding))));
     assert_eq!(f.actions.first(), Some(&GraphAction::Select(ids.holding)));
     assert!(h.query_by_label("Delete").is_none(), "the menu closes");
 }
@@ -402,11 +405,14 @@ fn context_menu_adds_an_action_from_the_scene_names() {
     save_png(&mut h, "submenu");
     h.get_by_label("MoveTo").click();
     h.run_steps(3);
-    assert!(h.state().actions.contains(&GraphAction::Insert {
-        parent: ids.seq,
-        index: 3,
-        kind: NodeKind::Action(Call::new("MoveTo", vec![])),
-    }));
+    assert!(h
+        .state()
+        .actions
+        .contains(&GraphAction::Edit(TreeEdit::Insert {
+            parent: ids.seq,
+            index: 3,
+            kind: NodeKind::Action(Call::new("MoveTo", vec![])),
+        })));
 }
 
 #[test]
@@ -425,20 +431,26 @@ fn context_menu_wraps_changes_kind_and_toggles_breakpoints() {
     h.run_steps(3);
     h.get_by_label("flip").click();
     h.run_steps(3);
-    assert!(h.state().actions.contains(&GraphAction::Wrap {
-        node: ids.pick,
-        kind: NodeKind::Flip
-    }));
+    assert!(h
+        .state()
+        .actions
+        .contains(&GraphAction::Edit(TreeEdit::Wrap {
+            node: ids.pick,
+            kind: NodeKind::Flip
+        })));
 
     open_menu(&mut h, ids.seq);
     h.get_by_label_contains("Change kind").hover();
     h.run_steps(3);
     h.get_by_label("selector").click();
     h.run_steps(3);
-    assert!(h.state().actions.contains(&GraphAction::ChangeKind {
-        node: ids.seq,
-        kind: NodeKind::Selector
-    }));
+    assert!(h
+        .state()
+        .actions
+        .contains(&GraphAction::Edit(TreeEdit::ChangeKind {
+            node: ids.seq,
+            kind: NodeKind::Selector
+        })));
 
     open_menu(&mut h, ids.retry);
     assert!(h.query_by_label("Unwrap").is_some());

@@ -8,7 +8,7 @@ use super::chat::ChatPanel;
 use super::graph::{GraphAction, GraphEditor};
 use super::panels::{self, TextPanel};
 use super::viewport::{self, Orbit};
-use crate::appcore::{AppCore, Command, CoreEvent, PerceptionKind, StartOptions, TreeEdit};
+use crate::appcore::{AppCore, Command, CoreEvent, PerceptionKind, StartOptions};
 #[cfg(not(target_arch = "wasm32"))]
 use std::path::PathBuf;
 
@@ -245,32 +245,7 @@ impl BtApp {
         for a in actions {
             let cmd = match a {
                 GraphAction::Select(_) => continue,
-                GraphAction::Insert {
-                    parent,
-                    index,
-                    kind,
-                } => Command::EditTree(TreeEdit::Insert {
-                    parent,
-                    index,
-                    kind,
-                }),
-                GraphAction::Delete(n) => Command::EditTree(TreeEdit::Delete(n)),
-                GraphAction::Move {
-                    node,
-                    parent,
-                    index,
-                } => Command::EditTree(TreeEdit::Move {
-                    node,
-                    parent,
-                    index,
-                }),
-                GraphAction::Wrap { node, kind } => {
-                    Command::EditTree(TreeEdit::Wrap { node, kind })
-                }
-                GraphAction::Unwrap(n) => Command::EditTree(TreeEdit::Unwrap(n)),
-                GraphAction::ChangeKind { node, kind } => {
-                    Command::EditTree(TreeEdit::ChangeKind { node, kind })
-                }
+                GraphAction::Edit(e) => Command::EditTree(e),
                 GraphAction::ToggleBreakpoint(n) => Command::ToggleBreakpoint(n),
             };
             self.queue.push(cmd);

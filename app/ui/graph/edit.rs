@@ -2,6 +2,7 @@
 
 use super::layout::{H_GAP, V_GAP};
 use super::GraphAction;
+use crate::appcore::TreeEdit;
 use crate::tree::{Call, Count, Family, NodeId, NodeKind, Tree};
 use egui::{Pos2, Rect};
 use std::collections::HashMap;
@@ -199,11 +200,11 @@ pub fn node_menu(
         let index = node.children.len();
         let mut insert = |ui: &mut egui::Ui, label: &str, kind: NodeKind| {
             if ui.button(label).clicked() {
-                out.push(GraphAction::Insert {
+                out.push(GraphAction::Edit(TreeEdit::Insert {
                     parent: id,
                     index,
                     kind,
-                });
+                }));
                 ui.close();
             }
         };
@@ -234,13 +235,13 @@ pub fn node_menu(
         ui.menu_button("Wrap in", |ui| {
             for k in wrap_kinds() {
                 if ui.button(k.label()).clicked() {
-                    out.push(GraphAction::Wrap { node: id, kind: k });
+                    out.push(GraphAction::Edit(TreeEdit::Wrap { node: id, kind: k }));
                     ui.close();
                 }
             }
         });
         if node.children.len() == 1 && ui.button("Unwrap").clicked() {
-            out.push(GraphAction::Unwrap(id));
+            out.push(GraphAction::Edit(TreeEdit::Unwrap(id)));
             ui.close();
         }
         let kinds = change_kinds(&node.kind);
@@ -248,7 +249,10 @@ pub fn node_menu(
             ui.menu_button("Change kind", |ui| {
                 for k in kinds {
                     if ui.button(k.label()).clicked() {
-                        out.push(GraphAction::ChangeKind { node: id, kind: k });
+                        out.push(GraphAction::Edit(TreeEdit::ChangeKind {
+                            node: id,
+                            kind: k,
+                        }));
                         ui.close();
                     }
                 }
@@ -267,7 +271,7 @@ pub fn node_menu(
         ui.close();
     }
     if !matches!(node.kind, NodeKind::Root { name: None }) && ui.button("Delete").clicked() {
-        out.push(GraphAction::Delete(id));
+        out.push(GraphAction::Edit(TreeEdit::Delete(id)));
         ui.close();
     }
 }

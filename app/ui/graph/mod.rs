@@ -25,8 +25,9 @@ pub use layout::{
 };
 pub use look::{state_color, Look, Outline, FAILED, IDLE, MATCH, RUNNING, SUCCEEDED};
 
+use crate::appcore::TreeEdit;
 use crate::exec::State;
-use crate::tree::{NodeId, NodeKind, Tree};
+use crate::tree::{NodeId, Tree};
 use egui::{
     CursorIcon, Id, Key, Modifiers, PointerButton, Pos2, Rect, Sense, Shape, Stroke, Ui, Vec2,
 };
@@ -55,43 +56,9 @@ pub struct GraphInput<'a> {
 pub enum GraphAction {
     /// The user clicked (or right-clicked) this node.
     Select(NodeId),
-    /// Insert a new node of `kind` under `parent` at `index`.
-    Insert {
-        /// The new node's parent.
-        parent: NodeId,
-        /// Its place among the parent's children.
-        index: usize,
-        /// What the new node is.
-        kind: NodeKind,
-    },
-    /// Delete the node and its subtree.
-    Delete(NodeId),
-    /// Move a node (with its subtree) under `parent` at `index`, counted as
-    /// [`crate::tree::Editor::move_node`] expects (the parent's children before the move).
-    Move {
-        /// The node moved.
-        node: NodeId,
-        /// Its new parent.
-        parent: NodeId,
-        /// Its new index, before-the-move counting.
-        index: usize,
-    },
-    /// Wrap the node in a new decorator or composite of `kind`.
-    Wrap {
-        /// The node wrapped.
-        node: NodeId,
-        /// The wrapper's kind.
-        kind: NodeKind,
-    },
-    /// Replace a node that has one child by that child.
-    Unwrap(NodeId),
-    /// Change a node's kind, keeping its children.
-    ChangeKind {
-        /// The node changed.
-        node: NodeId,
-        /// Its new kind.
-        kind: NodeKind,
-    },
+    /// An edit of the tree's structure (insert, delete, move, wrap, unwrap, change kind), sent to the core
+    /// as [`crate::appcore::Command::EditTree`].
+    Edit(TreeEdit),
     /// Set or clear a breakpoint on the node.
     ToggleBreakpoint(NodeId),
 }
@@ -859,11 +826,11 @@ impl GraphEditor {
                 if let Some((parent, index)) =
                     drop_target(tree, &self.arranged.rects, d, t.to_canvas(p))
                 {
-                    actions.push(GraphAction::Move {
+                    actions.push(GraphAction::Edit(TreeEdit::Move {
                         node: d,
                         parent,
                         index,
-                    });
+                    }));
                 }
             }
         }
