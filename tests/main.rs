@@ -28,6 +28,7 @@ mod render;
 mod robot;
 mod scenarios;
 mod scene;
+mod scene_author;
 mod scene_edit;
 mod secrets;
 mod sim;

@@ -65,6 +65,15 @@ pub enum Command {
     /// Opens a scene folder, a scene file's folder or a tree file (asks first when there are unsaved
     /// changes).
     OpenPath(PathBuf),
+    /// Starts a new empty scene (asks first when there are unsaved changes): the floor and the robot at
+    /// its first location, with an action set of [`crate::scene::builtin::ACTION_SETS`]; written into
+    /// `dir` (native) or kept in memory.
+    NewScene {
+        /// The folder to write it into.
+        dir: Option<PathBuf>,
+        /// The action set's name.
+        actions: String,
+    },
     /// Answers the "discard unsaved changes?" question.
     ConfirmDiscard(bool),
     /// Opens a built-in scene by name with its first tree (unsaved changes are dropped: the handle's and
@@ -245,6 +254,7 @@ impl AppCore {
         match cmd {
             Command::OpenDemo => self.guarded(Pending::Demo),
             Command::OpenPath(p) => self.guarded(Pending::Open(p)),
+            Command::NewScene { dir, actions } => self.guarded(Pending::NewScene { dir, actions }),
             Command::ConfirmDiscard(yes) => {
                 if let Some(w) = self.pending_discard.take() {
                     if yes {

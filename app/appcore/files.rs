@@ -88,6 +88,7 @@ impl AppCore {
                 self.open_scene_value(crate::scene::builtin::demo_scene(), None);
                 self.status = "Opened the cafe demo.".into();
             }
+            Pending::NewScene { dir, actions } => self.new_scene(dir, &actions),
             #[cfg(not(target_arch = "wasm32"))]
             Pending::Open(p) => {
                 if p.is_dir() {
@@ -126,6 +127,35 @@ impl AppCore {
                     )
                 }
             },
+        }
+    }
+
+    /// Starts a new empty scene with action set `actions`: written into `dir` and opened from there
+    /// (native), or kept in memory without a folder.
+    fn new_scene(&mut self, dir: Option<PathBuf>, actions: &str) {
+        #[cfg(not(target_arch = "wasm32"))]
+        if let Some(d) = dir {
+            match crate::scene::builtin::write_new_scene(&d, actions) {
+                Ok(_) => {
+                    self.open_scene(d.clone());
+                    self.status = format!(
+                        "New scene in {}: add assets and objects in the Scene tab.",
+                        d.display()
+                    );
+                }
+                Err(e) => self.status = format!("Could not create the scene: {e}"),
+            }
+            return;
+        }
+        #[cfg(target_arch = "wasm32")]
+        let _ = dir;
+        match crate::scene::builtin::new_scene("new_scene", actions) {
+            Ok(scene) => {
+                self.open_scene_value(scene, None);
+                self.status =
+                    "New scene (not saved yet): add assets and objects in the Scene tab.".into();
+            }
+            Err(e) => self.status = format!("Could not create the scene: {e}"),
         }
     }
 

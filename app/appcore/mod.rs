@@ -71,6 +71,13 @@ pub enum Pending {
     Demo,
     /// A scene folder, a scene file (its folder opens) or a tree file.
     Open(PathBuf),
+    /// A new empty scene (File > New scene), written into `dir` when given.
+    NewScene {
+        /// The folder to create it in (native); `None` keeps it in memory (the browser).
+        dir: Option<PathBuf>,
+        /// The action set, a name of [`crate::scene::builtin::ACTION_SETS`].
+        actions: String,
+    },
 }
 
 /// What the views must react to, produced while commands apply and work is polled.
@@ -196,6 +203,10 @@ pub struct AppCore {
     run_rev: u64,
     /// The (scene, tree, run) revisions the world and the run were built from.
     built: (u64, u64, u64),
+    /// The arm's reach over the scene's objects, checked a few at a time as the author edits.
+    reach: crate::sim::ReachChecker,
+    /// Overlapping and floating bodies of the scene (recomputed when the scene changes).
+    layout: Vec<crate::scene::SceneFinding>,
 }
 
 impl AppCore {
@@ -308,6 +319,8 @@ impl AppCore {
             scene_rev: 1,
             run_rev: 0,
             built: (0, 0, 0),
+            reach: crate::sim::ReachChecker::default(),
+            layout: Vec::new(),
         };
         core.sync();
         if restored.is_none() && start.first_launch_demo {
@@ -514,6 +527,11 @@ impl AppCore {
                     None
                 }
             };
+            self.layout = crate::scene::layout_findings(&self.doc.scene.environment);
+            match &self.setup {
+                Some(s) => self.reach.start(s),
+                None => self.reach = crate::sim::ReachChecker::default(),
+            }
         }
         self.built = want;
         self.reset_run();
@@ -567,8 +585,36 @@ impl AppCore {
             r.advance(dt, &self.breakpoints);
             again |= r.playing;
         }
+        if let Some(s) = &self.setup {
+            if !self.reach.done() {
+                self.reach.work(s, REACH_PER_POLL);
+                again = true;
+            }
+        }
         self.autosave(now);
         again
+    }
+
+    /// What a run of this scene would hit, checked as the author edits: overlapping and floating bodies
+    /// (at once) and objects out of the arm's reach (a few per frame; see [`SceneChecks::progress`]).
+    pub fn scene_checks(&self) -> SceneChecks {
+        SceneChecks {
+            layout: self.layout.clone(),
+            reach: self.reach.findings(),
+            unreachable: self.reach.unreachable(),
+            progress: self.reach.progress(),
+            error: self.reach.error().map(str::to_string),
+        }
+    }
+
+    /// Finishes the reach check now (tests, headless tools); the app lets [`AppCore::poll`] do it.
+    pub fn finish_scene_checks(&mut self) {
+        self.sync();
+        if let Some(s) = &self.setup {
+            while !self.reach.done() {
+                self.reach.work(s, usize::MAX);
+            }
+        }
     }
 
     /// Writes the session when something in it changed and the last write is `AUTOSAVE_SECONDS` old.
@@ -653,6 +699,24 @@ pub const BTCPP_ADDRESS: &str = crate::groot2::DEFAULT_ADDRESS;
 /// Where `Groot2Publisher` listens by default (BehaviorTree.CPP's port), for the Connect window.
 #[cfg(target_arch = "wasm32")]
 pub const BTCPP_ADDRESS: &str = "127.0.0.1:1667";
+
+/// Objects whose reach is checked per [`AppCore::poll`] (one frame): a few inverse-kinematics searches.
+pub const REACH_PER_POLL: usize = 1;
+
+/// The scene checks of [`AppCore::scene_checks`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct SceneChecks {
+    /// Overlapping, floating and misplaced bodies.
+    pub layout: Vec<crate::scene::SceneFinding>,
+    /// Objects the arm cannot reach from their asset's location, so far.
+    pub reach: Vec<crate::scene::SceneFinding>,
+    /// The instances out of reach so far, with the reason (for the viewport's red outline).
+    pub unreachable: Vec<(String, String)>,
+    /// Objects checked for reach, and in all.
+    pub progress: (usize, usize),
+    /// Why the reach check could not run.
+    pub error: Option<String>,
+}
 
 /// How often (seconds of app time) the session is written when something changed.
 pub const AUTOSAVE_SECONDS: f64 = 2.0;

@@ -1,4 +1,5 @@
-//! `bt-builder check`: parse the tree, validate the scene, verify the tree against the scene.
+//! `bt-builder check`: parse the tree, validate the scene (its file, its layout and the arm's reach),
+//! verify the tree against the scene.
 //!
 //! Exit status: 0 when there is no error (warnings only, or nothing), 1 with at least one error in the scene
 //! or the tree, 2 when an input cannot be read.
@@ -29,7 +30,20 @@ pub fn run(tree: &Path, scene_dir: &Path, as_json: bool) -> i32 {
     let env_file = crate::scene::find_scene_files(scene_dir)
         .map(|f| f.environment)
         .unwrap_or_else(|_| scene_dir.join(crate::scene::ENVIRONMENT_FILE));
-    let scene_findings = validate(&scene.environment);
+    let mut scene_findings = validate(&scene.environment);
+    // What a run would hit: overlapping or floating bodies, and objects the arm cannot reach from the
+    // location of their asset (warnings: the scene is valid, a PickUp there fails).
+    scene_findings.extend(crate::scene::layout_findings(&scene.environment));
+    match crate::sim::Setup::with_cafe_bot(scene.environment.clone(), scene.actions.clone()) {
+        Ok(setup) => scene_findings.extend(crate::sim::reach_findings(&setup)),
+        Err(e) => scene_findings.push(crate::scene::SceneFinding {
+            severity: Severity::Warning,
+            path: "$".into(),
+            message: format!(
+                "the arm's reach was not checked: the simulator cannot set up the scene: {e}"
+            ),
+        }),
+    }
     let tree_findings = verify(&loaded.tree, &scene.actions, &scene.environment);
     let mut errors = 0;
     let mut warnings = 0;

@@ -140,3 +140,65 @@ pub fn scene_named(name_or_dir: &str) -> Option<&'static BuiltinScene> {
     let t = name_or_dir.trim().trim_end_matches('/');
     builtin_scene(t).or_else(|| builtin_scene_at(std::path::Path::new(t)))
 }
+
+/// The action sets a new scene can start with (`assets/actions/*.json5`), by name.
+pub const ACTION_SETS: &[(&str, &str)] = &[(
+    "cafe_general",
+    include_str!("../../assets/actions/cafe_general.json5"),
+)];
+
+/// The text of action set `name` of [`ACTION_SETS`].
+pub fn action_set_text(name: &str) -> Option<&'static str> {
+    ACTION_SETS
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, t)| *t)
+}
+
+/// A new empty scene named `name` (File > New scene): the floor, the robot at its first location,
+/// nothing else ([`super::new_scene_environment`]), with action set `action_set` of [`ACTION_SETS`].
+pub fn new_scene(name: &str, action_set: &str) -> Result<super::Scene, String> {
+    let actions = action_set_text(action_set).ok_or_else(|| {
+        format!(
+            "no action set '{action_set}' (there are: {})",
+            ACTION_SETS
+                .iter()
+                .map(|(n, _)| *n)
+                .collect::<Vec<_>>()
+                .join(", ")
+        )
+    })?;
+    let env = super::new_scene_environment()?;
+    super::Scene::from_strs(name, &env.to_json_string(), actions)
+        .map_err(|e| format!("new scene: {e}"))
+}
+
+/// Writes a new empty scene into folder `dir` (created when missing): `environment.json` and
+/// `actions.json5` (a copy of action set `action_set`), each atomically, and an empty `trees/`. Refuses a
+/// folder that already holds either file, so nothing is overwritten.
+#[cfg(not(target_arch = "wasm32"))]
+pub fn write_new_scene(dir: &std::path::Path, action_set: &str) -> Result<super::Scene, String> {
+    let name = dir
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "new_scene".into());
+    let scene = new_scene(&name, action_set)?;
+    let env_path = dir.join(super::ENVIRONMENT_FILE);
+    let act_path = dir.join(super::ACTIONS_FILE);
+    for p in [&env_path, &act_path] {
+        if p.exists() {
+            return Err(format!(
+                "{} already exists; choose an empty folder for a new scene",
+                p.display()
+            ));
+        }
+    }
+    std::fs::create_dir_all(dir.join("trees"))
+        .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    let actions = action_set_text(action_set).unwrap_or_default();
+    super::write_atomic(&env_path, scene.environment.to_json_string().as_bytes())
+        .map_err(|e| format!("cannot write {}: {e}", env_path.display()))?;
+    super::write_atomic(&act_path, actions.as_bytes())
+        .map_err(|e| format!("cannot write {}: {e}", act_path.display()))?;
+    Ok(scene)
+}

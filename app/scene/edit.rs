@@ -61,7 +61,7 @@ fn describe_char(c: char) -> String {
 }
 
 /// Runs `f` on a copy and keeps the result only when it succeeds, so a refusal changes nothing.
-fn transact(
+pub(super) fn transact(
     env: &mut Environment,
     f: impl FnOnce(&mut Environment) -> Result<(), String>,
 ) -> Result<(), String> {
@@ -72,7 +72,7 @@ fn transact(
 }
 
 /// Renames key `old` of `m` to `new` in place (keeping its position). `new` must not be present.
-fn rename_key<T>(m: &mut NamedMap<T>, old: &str, new: &str) {
+pub(super) fn rename_key<T>(m: &mut NamedMap<T>, old: &str, new: &str) {
     if !m.contains_key(old) {
         return;
     }
@@ -87,7 +87,7 @@ fn rename_key<T>(m: &mut NamedMap<T>, old: &str, new: &str) {
     *m = out;
 }
 
-fn check_position(what: &str, p: [f64; 3]) -> Result<(), String> {
+pub(super) fn check_position(what: &str, p: [f64; 3]) -> Result<(), String> {
     if p.iter().all(|x| x.is_finite()) {
         Ok(())
     } else {
@@ -117,7 +117,7 @@ fn check_orientation(what: &str, q: [f64; 4]) -> Result<(), String> {
     Ok(())
 }
 
-fn join_quoted(names: &[String]) -> String {
+pub(super) fn join_quoted(names: &[String]) -> String {
     names
         .iter()
         .map(|n| format!("'{n}'"))
@@ -126,12 +126,12 @@ fn join_quoted(names: &[String]) -> String {
 }
 
 /// The valid simulation extension, mutably.
-fn sim_mut(env: &mut Environment) -> Option<&mut Simulation> {
+pub(super) fn sim_mut(env: &mut Environment) -> Option<&mut Simulation> {
     env.simulation.as_mut().and_then(Entry::valid_mut)
 }
 
 /// Every understood instance, mutably, with its name.
-fn instances_mut(env: &mut Environment) -> Vec<(&str, &mut Instance)> {
+pub(super) fn instances_mut(env: &mut Environment) -> Vec<(&str, &mut Instance)> {
     sim_mut(env)
         .and_then(|s| s.instances.as_mut())
         .map(|m| {
@@ -174,7 +174,7 @@ fn relations_mut(env: &mut Environment) -> Vec<&mut Relation> {
 
 /// Whether `name` is already taken in the namespace shared by assets, object types and instances; the
 /// message says by what.
-fn thing_name_taken(env: &Environment, name: &str) -> Option<String> {
+pub(super) fn thing_name_taken(env: &Environment, name: &str) -> Option<String> {
     if env.is_asset(name) {
         return Some(format!("'{name}' is already an asset"));
     }
@@ -218,7 +218,7 @@ fn catalog_remove(c: &mut Catalog, name: &str) {
     }
 }
 
-fn catalog_add(c: &mut Catalog, name: &str) {
+pub(super) fn catalog_add(c: &mut Catalog, name: &str) {
     match c {
         Catalog::Map(m) => {
             m.insert(name, Entry::Valid(Metadata::default()));
@@ -228,7 +228,7 @@ fn catalog_add(c: &mut Catalog, name: &str) {
 }
 
 /// Renames every relation entry (and state argument) naming `old` to `new`, keeping their states.
-fn rename_in_relations(env: &mut Environment, old: &str, new: &str) {
+pub(super) fn rename_in_relations(env: &mut Environment, old: &str, new: &str) {
     for r in relations_mut(env) {
         if r.object == old {
             r.object = new.to_string();
@@ -240,7 +240,7 @@ fn rename_in_relations(env: &mut Environment, old: &str, new: &str) {
 }
 
 /// Removes every relation entry naming `name` and drops `name` as a state argument.
-fn remove_from_relations(env: &mut Environment, name: &str) {
+pub(super) fn remove_from_relations(env: &mut Environment, name: &str) {
     if let Some(m) = env.asset_object_relations.as_mut() {
         for (_, e) in m.iter_mut() {
             if let Some(l) = e.valid_mut() {
@@ -569,7 +569,7 @@ pub fn add_object_type(env: &mut Environment, name: &str) -> Result<(), String> 
     })
 }
 
-fn is_object_type(env: &Environment, name: &str) -> bool {
+pub(super) fn is_object_type(env: &Environment, name: &str) -> bool {
     env.objects_metadata
         .as_ref()
         .is_some_and(|c| c.contains(name))

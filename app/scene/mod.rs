@@ -17,6 +17,7 @@
 //! Parsing works from `&str` everywhere (so the core builds for `wasm32-unknown-unknown`); only
 //! [`Scene::load_dir`], [`Environment::load`] and [`Environment::save`] touch the filesystem, natively.
 
+mod author;
 pub mod builtin;
 mod derive;
 mod edit;
@@ -24,11 +25,18 @@ mod environment;
 #[cfg(not(target_arch = "wasm32"))]
 mod fsio;
 mod json;
+mod layout;
 mod names;
 mod relation;
 mod simulation;
 mod validate;
 
+pub use author::{
+    add_asset_at, add_asset_from, add_object_from, duplicate, free_name, free_spot_on,
+    new_scene_environment, palette, palette_error, remove_instance, rename_instance,
+    scene_uses_prefixes, set_body_size, spot_in_front_of, DuplicateKind, Palette, Template,
+    NEW_SCENE_LOCATION,
+};
 pub use derive::{
     default_asset_body, default_object_body, derive_simulation, derive_world, DefaultBody,
     DerivedWorld, ASSET_GAP, CURRENT_LOC, EDGE_MARGIN, OBJECT_GAP, STAND_OFF,
@@ -41,6 +49,7 @@ pub use environment::{
 #[cfg(not(target_arch = "wasm32"))]
 pub use fsio::write_atomic;
 pub use json::{is_unit, normalize, quat_norm, same_meaning, JsonPath, UNIT_TOLERANCE};
+pub use layout::layout_findings;
 pub use names::{Entry, NamedMap};
 pub use relation::{ObjectState, Relation};
 pub use simulation::{Body, Instance, RobotStart, Shape, Simulation};

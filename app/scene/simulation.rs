@@ -26,6 +26,8 @@
 //! - `shape` is `"box"`, `"cylinder"` (axis along z) or `"sphere"`; `size` is the axis-aligned extent
 //!   `[x, y, z]` in the body frame (a cylinder's x and y are its diameter, z its height).
 //! - `assets.<name>.open` (optional boolean): whether an openable asset starts open.
+//! - `assets.<name>.mounted` (optional boolean): fixed to a wall or a cabinet, so it may hang above the
+//!   floor with nothing under it (the layout check does not call it floating).
 //! - `instances`: concrete objects. `type` names an entry of `objects_metadata` (the planner speaks of
 //!   `cup`; the simulator has `cup_1` and `cup_2`); `asset` is where the instance starts, `state` how
 //!   (`on_something` by default, `inside_something`, or `inside_hand` for an instance the robot starts with).

@@ -7,6 +7,7 @@
 pub mod claims;
 mod experiment;
 mod perception;
+mod reach;
 mod run;
 mod situation;
 mod skills;
@@ -22,6 +23,7 @@ pub use perception::{
     places_of, Deferred, GroundTruth, Judgement, Misjudging, PendingQuestion, Perception,
     PerceptionSpec, Question, Scripted, PERCEPTION_SEED, PERSON,
 };
+pub use reach::{reach_findings, ReachChecker};
 pub use run::{
     Deed, Evidence, Limit, Limits, Outcome, Setup, SimEvent, SimNote, SimRun, VisualRecord,
     CAFE_BOT_SKILLS, CAFE_BOT_URDF, PHYSICS_PER_TICK, TICK_DT,

@@ -8,7 +8,7 @@ use super::perception::{Judgement, Perception, Question};
 use super::situation::{resolve, Arm, BringFrame, BringPose, Hand, MotionMap, Resolved, Target};
 use super::skills::{NamedPose, SkillMap, Step, StepKind};
 use super::world::{AssetKind, World, PHYSICS_DT};
-use crate::robot::{solve_ik, IkOptions};
+use crate::robot::{solve_ik, IkOptions, JointKind};
 use crate::scene::Environment;
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use serde_json::{json, Value};
@@ -1139,7 +1139,10 @@ impl ActionRun {
         ctx: &Context<'_>,
     ) -> Option<[f64; 3]> {
         let b = world.robot.base;
-        if self.grasp_reachable_from(i, b, world, ctx) {
+        // A stop from which the object lies beyond the stretched arm cannot work: skip its IK (a sound
+        // bound, so the stop found is the one the full search finds).
+        let bound = ArmBound::of(world, ctx, i);
+        if bound.allows(b, &target_of(world, i)) && self.grasp_reachable_from(i, b, world, ctx) {
             return None;
         }
         let step = 0.05;
@@ -1163,11 +1166,55 @@ impl ActionRun {
                 .assets
                 .iter()
                 .all(|a| footprint_distance(a, &centre) >= BASE_RADIUS + BASE_CLEARANCE);
-            if clear && self.grasp_reachable_from(i, stop, world, ctx) {
+            let within = bound.allows(stop, &target_of(world, i));
+            if clear && within && self.grasp_reachable_from(i, stop, world, ctx) {
                 return Some(stop);
             }
         }
         None
+    }
+
+    /// How the robot, its base standing at `base` (x, y, yaw), would reach object `i` for a grasp as
+    /// PickUp's steps do: `Ok(None)` straight from there, `Ok(Some(stop))` after NAVIGATION steps the base
+    /// closer to `stop`, `Err(why)` (how far short the hand stops) when neither works. The world is left as
+    /// it was. Used by the scene checks ([`crate::sim::reach_findings`]) so they judge as a run would.
+    pub fn grasp_reach(
+        world: &mut World,
+        ctx: &Context<'_>,
+        i: usize,
+        base: [f64; 3],
+    ) -> Result<Option<[f64; 3]>, String> {
+        let mut run = ActionRun::new(String::new(), Vec::new());
+        let (saved_base, saved_q, saved_tool) =
+            (world.robot.base, world.robot.q.clone(), world.tool_link);
+        world.robot.base = base;
+        let bound = ArmBound::of(world, ctx, i);
+        let short = bound.shortfall(base, &target_of(world, i));
+        let out = if short.is_none() && run.grasp_reachable_from(i, base, world, ctx) {
+            Ok(None)
+        } else if let Some(stop) = run.stop_in_reach(i, world, ctx) {
+            Ok(Some(stop))
+        } else if let Some(d) = short {
+            Err(format!(
+                "it lies {d:.2} m beyond the stretched arm, and no stop within {STEP_CLOSER_RANGE} m is closer"
+            ))
+        } else {
+            let plan = run.grasp_plan(i, world, ctx);
+            Err(match reach(world, ctx, &plan.pre, 0.3) {
+                Err(e) => e,
+                Ok(q) => {
+                    world.robot.q = q;
+                    match reach(world, ctx, &plan.grasp, 0.3) {
+                        Err(e) => format!("the grasp itself is {e}"),
+                        Ok(_) => "the grasp is out of reach".to_string(),
+                    }
+                }
+            })
+        };
+        world.robot.base = saved_base;
+        world.robot.q = saved_q;
+        world.tool_link = saved_tool;
+        out
     }
 
     /// Whether, with the base at `base`, IK reaches the pre-grasp pose of object `i` and then, from
@@ -1655,6 +1702,124 @@ fn nearer(world: &World, pose: Isometry3<f64>, max: f64) -> Isometry3<f64> {
     }
     let q = Vector3::new(b[0], b[1], p.z) + d.normalize() * max;
     Isometry3::from_parts(Translation3::from(q), pose.rotation)
+}
+
+fn target_of(world: &World, i: usize) -> Point3<f64> {
+    world.object_center(i)
+}
+
+/// Where a grasp of one object can be made from, as far as the stretched arms tell: for each arm that
+/// may make it, the shoulder's offset in the base's plane and how far from it the tool can close on the
+/// object. `None` inside: no sound bound for this robot (nothing is ruled out).
+struct ArmBound(Option<Vec<([f64; 2], f64)>>);
+
+impl ArmBound {
+    fn of(world: &World, ctx: &Context<'_>, i: usize) -> ArmBound {
+        // Only the grasp pose is bounded (it is at the object whatever the situation's bring pose says;
+        // a stop must reach both it and the pre-grasp pose). Every arm the grasp may use (hand_laterality picks one) counts.
+        let mut tools = vec![world.tool_link];
+        tools.extend(
+            ctx.motion
+                .arms
+                .values()
+                .filter_map(|a| world.robot.model.link(&a.tool_link)),
+        );
+        // The tool closes at most this far from the object's centre (the grasp depth's bound).
+        let s = world.objects[i].shape.size();
+        let deepest = ctx
+            .motion
+            .defaults
+            .grasp_depths
+            .values()
+            .copied()
+            .fold(1.0_f64, f64::max);
+        let half = deepest * s[0].max(s[1]).max(s[2]) / 2.0;
+        ArmBound(
+            tools
+                .iter()
+                .map(|&t| {
+                    planar_arm_bound(world, t).map(|(sh, arm)| (sh, arm + half + ARM_BOUND_SLACK))
+                })
+                .collect(),
+        )
+    }
+
+    /// The shortest planar distance from a shoulder to `target` beyond what that arm reaches, with the
+    /// base at `stop`: `None` when some arm may reach (or there is no bound).
+    fn shortfall(&self, stop: [f64; 3], target: &Point3<f64>) -> Option<f64> {
+        let bs = self.0.as_ref()?;
+        let axes = level(stop[2]);
+        bs.iter()
+            .map(|(shoulder, reach)| {
+                let sh = axes * Vector3::new(shoulder[0], shoulder[1], 0.0);
+                let d = ((target.x - stop[0] - sh.x).powi(2) + (target.y - stop[1] - sh.y).powi(2))
+                    .sqrt();
+                d - reach
+            })
+            .fold(None, |m: Option<f64>, v| Some(m.map_or(v, |m| m.min(v))))
+            .filter(|v| *v > 0.0)
+    }
+
+    fn allows(&self, stop: [f64; 3], target: &Point3<f64>) -> bool {
+        self.shortfall(stop, target).is_none()
+    }
+}
+
+/// Metres added to the stretched arm's length before a stop is ruled out (IK's position tolerance,
+/// with a margin).
+const ARM_BOUND_SLACK: f64 = 0.02;
+
+/// The shoulder's offset in the base's plane and the stretched arm's length beyond it (joint offsets
+/// after the shoulder, plus prismatic travel), so a target farther than that from the shoulder in the
+/// plane is out of reach whatever the joints do. `None` when the joints before the shoulder could move
+/// it in the plane (anything but fixed joints and vertical prismatic ones): then nothing is ruled out.
+fn planar_arm_bound(world: &World, tool: usize) -> Option<([f64; 2], f64)> {
+    let model = &world.robot.model;
+    let mut joints = Vec::new();
+    let mut link = tool;
+    while let Some(j) = model.parent_joint.get(link).copied().flatten() {
+        joints.push(j);
+        link = model.joints[j].parent;
+        if joints.len() > model.joints.len() {
+            return None;
+        }
+    }
+    joints.reverse();
+    let k = joints.iter().position(|&j| {
+        matches!(
+            model.joints[j].kind,
+            JointKind::Revolute | JointKind::Continuous
+        )
+    })?;
+    let rest = model.rest_positions();
+    let poses = model.link_poses(&Isometry3::identity(), &rest);
+    for &j in &joints[..k] {
+        let jt = &model.joints[j];
+        match jt.kind {
+            JointKind::Fixed => {}
+            JointKind::Prismatic => {
+                let axis = (poses[jt.parent] * jt.origin).rotation * jt.axis;
+                if axis.x.abs() > 1e-9 || axis.y.abs() > 1e-9 {
+                    return None;
+                }
+            }
+            _ => return None,
+        }
+    }
+    let s = poses[model.joints[joints[k]].child].translation.vector;
+    let arm: f64 = joints[k + 1..]
+        .iter()
+        .map(|&j| {
+            let jt = &model.joints[j];
+            let travel = if jt.kind == JointKind::Prismatic {
+                jt.limits.0.abs().max(jt.limits.1.abs())
+            } else {
+                0.0
+            };
+            jt.origin.translation.vector.norm() + travel
+        })
+        .sum();
+    Some(([s.x, s.y], arm))
 }
 
 /// Solves IK for the tool to reach `pose`; an error says how far short it falls.

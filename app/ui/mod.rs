@@ -13,6 +13,7 @@ mod inspector;
 mod log_window;
 mod panels;
 pub mod scene_editor;
+pub mod scene_palette;
 pub mod scene_view;
 mod viewport;
 #[cfg(target_arch = "wasm32")]

@@ -643,9 +643,16 @@ pub fn scene(
     out: &mut Vec<Command>,
 ) {
     let doc = core.document();
+    let checks = core.scene_checks();
+    // The file's findings, then what a run would hit (layout, then the arm's reach).
+    let mut findings = doc.scene_findings.clone();
+    findings.extend(checks.layout.iter().cloned());
+    findings.extend(checks.reach.iter().cloned());
     egui::ScrollArea::vertical().show(ui, |ui| {
+        let env = &doc.scene.environment;
+        let palette = &mut editor.palette;
         if let Some((environment, change)) =
-            super::scene_editor::show_with(ui, &doc.scene.environment, editor, &doc.scene_findings)
+            super::scene_palette::show(ui, env, palette, &mut editor.selection)
         {
             out.push(Command::SetEnvironment {
                 environment: Box::new(environment),
@@ -653,7 +660,36 @@ pub fn scene(
             });
         }
         ui.separator();
-        for f in &doc.scene_findings {
+        if let Some((environment, change)) =
+            super::scene_editor::show_with(ui, env, editor, &findings)
+        {
+            out.push(Command::SetEnvironment {
+                environment: Box::new(environment),
+                change,
+            });
+        }
+        ui.separator();
+        let (checked, all) = checks.progress;
+        match &checks.error {
+            Some(e) => ui.colored_label(
+                egui::Color32::from_rgb(0xe5, 0x48, 0x48),
+                format!("The arm's reach was not checked: {e}"),
+            ),
+            None if checked < all => ui.weak(format!(
+                "Checking the arm's reach: {checked} of {all} objects…"
+            )),
+            None => ui.weak(format!(
+                "Checked: layout and the arm's reach for {all} object{} ({} warning{})",
+                if all == 1 { "" } else { "s" },
+                checks.layout.len() + checks.reach.len(),
+                if checks.layout.len() + checks.reach.len() == 1 {
+                    ""
+                } else {
+                    "s"
+                }
+            )),
+        };
+        for f in &findings {
             let c = if f.severity == Severity::Error {
                 egui::Color32::from_rgb(0xe5, 0x48, 0x48)
             } else {

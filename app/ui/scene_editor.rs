@@ -90,6 +90,8 @@ pub struct SceneEditorState {
     pub selection: SceneSelection,
     /// The selected item's row was drawn (and scrolled to) this frame.
     revealed: bool,
+    /// The palette and the selection's bar above the editor (`scene_palette.rs`).
+    pub palette: super::scene_palette::PaletteState,
 }
 
 impl SceneEditorState {

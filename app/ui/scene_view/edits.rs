@@ -105,18 +105,6 @@ fn set_instance_state(env: &mut Environment, name: &str, state: ObjectState) {
     }
 }
 
-/// Whether any entry of `asset_object_relations` has a state prefix.
-fn scene_uses_prefixes(env: &Environment) -> bool {
-    env.asset_object_relations.iter().any(|m| {
-        m.iter().any(|(_, l)| {
-            l.valid().is_some_and(|l| {
-                l.iter()
-                    .any(|r| r.valid().is_some_and(|r| r.state.is_some()))
-            })
-        })
-    })
-}
-
 /// Moves object `name` to `to` in `asset_object_relations` (from its start asset `from`): the entry
 /// names the instance when the scene lists it by name, else its type; the type's entry stays at `from`
 /// while another instance of the type starts there. The `(on_something)` / `(inside_something)` prefix
@@ -148,7 +136,7 @@ fn move_relation(
             .find(|r| r.object == key)
             .map(|r| r.state.is_some())
     });
-    let prefixed = old.unwrap_or_else(|| scene_uses_prefixes(env));
+    let prefixed = old.unwrap_or_else(|| scene::scene_uses_prefixes(env));
     if let (Some(f), Some(_)) = (from, old) {
         let others = env.effective_sim().is_some_and(|s| {
             s.instances.iter().any(|m| {
@@ -327,4 +315,60 @@ pub fn nearest_location(env: &Environment, p: [f64; 3]) -> Option<String> {
         })
         .min_by(|a, b| a.1.total_cmp(&b.1))
         .map(|x| x.0)
+}
+
+/// The environment with `item` duplicated (an instance onto a free spot of its asset, an asset beside
+/// itself, a location to its side), what changed, and the copy (to select it).
+pub fn duplicate_item(
+    env: &Environment,
+    item: &SceneItem,
+) -> Result<(Environment, String, SceneItem), String> {
+    let mut e = env.clone();
+    let (kind, wrap): (scene::DuplicateKind, fn(String) -> SceneItem) = match item {
+        SceneItem::Instance(_) => (scene::DuplicateKind::Instance, SceneItem::Instance),
+        SceneItem::Asset(_) => (scene::DuplicateKind::Asset, SceneItem::Asset),
+        SceneItem::Location(_) => (scene::DuplicateKind::Location, SceneItem::Location),
+    };
+    let new = scene::duplicate(&mut e, kind, item.name())?;
+    let change = format!("Duplicated {} '{}' as '{new}'", item.kind(), item.name());
+    Ok((e, change, wrap(new)))
+}
+
+/// The environment without `item`, with the reference checks of the edit functions: an asset with
+/// instances on it, a location, an instance the robot starts holding are refused with the reason.
+pub fn delete_item(env: &Environment, item: &SceneItem) -> Result<(Environment, String), String> {
+    let mut e = env.clone();
+    match item {
+        SceneItem::Instance(n) => scene::remove_instance(&mut e, n)?,
+        SceneItem::Asset(n) => scene::remove_asset(&mut e, n)?,
+        SceneItem::Location(n) => scene::remove_location(&mut e, n)?,
+    }
+    Ok((e, format!("Removed {} '{}'", item.kind(), item.name())))
+}
+
+/// The environment with `item` renamed to `new` everywhere it is referred to, what changed, and the
+/// renamed item (to keep it selected).
+pub fn rename_item(
+    env: &Environment,
+    item: &SceneItem,
+    new: &str,
+) -> Result<(Environment, String, SceneItem), String> {
+    let mut e = env.clone();
+    let new = new.trim();
+    let renamed = match item {
+        SceneItem::Instance(n) => {
+            scene::rename_instance(&mut e, n, new)?;
+            SceneItem::Instance(new.to_string())
+        }
+        SceneItem::Asset(n) => {
+            scene::rename_asset(&mut e, n, new)?;
+            SceneItem::Asset(new.to_string())
+        }
+        SceneItem::Location(n) => {
+            scene::rename_location(&mut e, n, new)?;
+            SceneItem::Location(new.to_string())
+        }
+    };
+    let change = format!("Renamed {} '{}' to '{new}'", item.kind(), item.name());
+    Ok((e, change, renamed))
 }

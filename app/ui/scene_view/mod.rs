@@ -134,6 +134,10 @@ pub struct SceneView {
     sent: Option<u64>,
     /// The last refusal and the scene revision it was about.
     refused: Option<String>,
+    /// The items outlined by the scene checks in the last frame (out of reach, misplaced).
+    flagged: Vec<SceneItem>,
+    /// The selection's name being typed in the viewport's row.
+    rename: Option<(SceneItem, String)>,
 }
 
 /// What the viewport did this frame that the app reacts to.
@@ -152,6 +156,11 @@ fn snap(v: f64, on: bool) -> f64 {
 }
 
 impl SceneView {
+    /// The items the scene checks outlined in the last frame (red: out of reach; orange: misplaced).
+    pub fn flagged(&self) -> &[SceneItem] {
+        &self.flagged
+    }
+
     /// The camera and rectangle of the last frame, to turn world points into screen points.
     pub fn projector(&self) -> Option<Projector> {
         self.projector
@@ -231,6 +240,10 @@ fn apply_preview(scene: &mut RenderScene, things: &[Thing], env: &Environment, d
 
 const SELECT: egui::Color32 = egui::Color32::from_rgb(0xff, 0xc0, 0x20);
 const HOVER: egui::Color32 = egui::Color32::from_rgb(0xf0, 0xf0, 0xf0);
+/// Outline of an object the arm cannot reach from its asset's location.
+const UNREACHABLE: egui::Color32 = egui::Color32::from_rgb(0xf0, 0x30, 0x30);
+/// Outline of a body the layout check warns about (overlapping, floating).
+const MISPLACED: egui::Color32 = egui::Color32::from_rgb(0xf0, 0x90, 0x20);
 const LOCATION: egui::Color32 = egui::Color32::from_rgb(0x30, 0xc8, 0xc0);
 const RELATION: egui::Color32 = egui::Color32::from_rgb(0xd0, 0x80, 0xf0);
 const REACH: egui::Color32 = egui::Color32::from_rgb(0x80, 0xd0, 0x60);
@@ -329,6 +342,30 @@ fn label(painter: &egui::Painter, pos: egui::Pos2, text: &str, color: egui::Colo
     painter.rect_filled(rect, 3.0, egui::Color32::from_black_alpha(190));
     painter.galley(pos, galley, color);
     rect
+}
+
+/// The items the scene checks flag, with their outline colour and the reason: objects out of the arm's
+/// reach (red), then bodies of layout warnings (orange), found by the last key of the finding's path.
+fn flagged_items(checks: &crate::appcore::SceneChecks) -> Vec<(SceneItem, egui::Color32, String)> {
+    let mut out: Vec<(SceneItem, egui::Color32, String)> = checks
+        .unreachable
+        .iter()
+        .map(|(n, why)| (SceneItem::Instance(n.clone()), UNREACHABLE, why.clone()))
+        .collect();
+    for f in &checks.layout {
+        let mut keys = f.path.rsplitn(3, '.');
+        let (Some(name), Some(kind)) = (keys.next(), keys.next()) else {
+            continue;
+        };
+        let item = match kind {
+            "instances" => SceneItem::Instance(name.to_string()),
+            "assets" => SceneItem::Asset(name.to_string()),
+            "semantic_map_locations" => SceneItem::Location(name.to_string()),
+            _ => continue,
+        };
+        out.push((item, MISPLACED, f.message.clone()));
+    }
+    out
 }
 
 fn hover_text(env: &Environment, item: &SceneItem) -> String {
@@ -862,6 +899,15 @@ pub fn show(
         &view.overlays,
         view.drag.as_ref(),
     );
+    // What the scene checks found: red for objects out of reach, orange for misplaced bodies.
+    let checks = core.scene_checks();
+    let flagged = flagged_items(&checks);
+    for (item, color, _) in &flagged {
+        if let Some(t) = things.iter().find(|t| t.item == *item) {
+            outline(&painter, &proj, &eye, t, egui::Stroke::new(2.0, *color));
+        }
+    }
+    view.flagged = flagged.iter().map(|(i, _, _)| i.clone()).collect();
     // The selection's and the hovered thing's outlines.
     for (item, stroke) in [
         (view.hover.clone(), egui::Stroke::new(1.5, HOVER)),
@@ -892,7 +938,13 @@ pub fn show(
     }
     view.gizmo = g;
     view.projector = Some(proj);
-    view.hover_label = view.hover.as_ref().map(|item| hover_text(env, item));
+    view.hover_label = view.hover.as_ref().map(|item| {
+        let mut text = hover_text(env, item);
+        for (_, _, why) in flagged.iter().filter(|(i, _, _)| i == item) {
+            text.push_str(&format!("\n⚠ {why}"));
+        }
+        text
+    });
     if let (Some(text), Some(p)) = (&view.hover_label, response.hover_pos()) {
         label(
             &painter,
@@ -970,19 +1022,35 @@ fn controls(
             };
             let area = egui::Rect::from_min_size(
                 egui::pos2(rect.left() + 8.0, y),
-                egui::vec2(rect.width().min(520.0) - 16.0, 24.0),
+                egui::vec2(rect.width().min(780.0) - 16.0, 24.0),
             );
             let mut busy = false;
             let mut touched = false;
+            let mut asked_selection: Option<Option<SceneItem>> = None;
             ui.put(area, |ui: &mut egui::Ui| {
                 egui::Frame::popup(ui.style())
                     .inner_margin(egui::Margin::symmetric(4, 1))
                     .show(ui, |ui| {
                         ui.horizontal(|ui| {
-                            ui.label(
-                                egui::RichText::new(format!("{} {}", item.kind(), item.name()))
-                                    .color(SELECT),
-                            );
+                            ui.label(egui::RichText::new(item.kind()).color(SELECT));
+                            match crate::ui::scene_palette::item_actions(
+                                ui,
+                                env,
+                                &mut view.rename,
+                                &item,
+                                "viewport",
+                            ) {
+                                Some(Ok((environment, change, new))) => {
+                                    out.push(Command::SetEnvironment {
+                                        environment: Box::new(environment),
+                                        change,
+                                    });
+                                    view.sent = Some(core.scene_revision());
+                                    asked_selection = Some(new);
+                                }
+                                Some(Err(e)) => view.refused = Some(e),
+                                None => {}
+                            }
                             for (i, a) in ["x ", "y ", "z "].into_iter().enumerate() {
                                 let r = ui.add(
                                     egui::DragValue::new(&mut v[i])
@@ -1008,6 +1076,10 @@ fn controls(
                     })
                     .response
             });
+            if let Some(new) = asked_selection {
+                sel.item = new;
+                view.numeric = None;
+            }
             if touched || view.numeric.is_some() {
                 if busy {
                     view.numeric = Some((item.clone(), v));
