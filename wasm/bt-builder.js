@@ -25,12 +25,24 @@ export async function start(canvas, query = window.location.search) {
   await load();
   const handle = new WebHandle();
   await handle.start(canvas, query);
-  return wrap(handle);
+  return wrap(handle, canvas);
 }
 
 const sleep = (ms) => new Promise((resolve) => setTimeout(resolve, ms));
 
-function wrap(h) {
+/** Moves the canvas-relative points of a `sceneScreen()` answer to the page's (client) CSS pixels. */
+function toPage(s, canvas) {
+  const r = canvas.getBoundingClientRect();
+  const at = (p) => (p ? [p[0] + r.left, p[1] + r.top] : p);
+  const box = (b) => (b ? [b[0] + r.left, b[1] + r.top, b[2] + r.left, b[3] + r.top] : b);
+  s.viewport = box(s.viewport);
+  s.inset = box(s.inset);
+  for (const i of s.items) for (const k of ["base", "center", "top"]) i[k] = at(i[k]);
+  if (s.gizmo) for (const k of ["plane", "x", "y", "z", "yaw"]) s.gizmo[k] = at(s.gizmo[k]);
+  return s;
+}
+
+function wrap(h, canvas) {
   const bt = {
     /** The raw wasm-bindgen handle. */
     handle: h,
@@ -60,6 +72,26 @@ function wrap(h) {
     state: () => h.state(),
     /** Where the last frame drew each panel and graph node (physical pixels): `{window, panels, nodes}`. */
     layout: () => h.layout(),
+    /**
+     * Where the last frame drew the 3D viewport's scene, in the page's CSS pixels (for mouse events):
+     * `{zoom, viewport, inset, selection, hovered, dragging, scene_revision, can_undo, items: [{kind, name,
+     * world, base, center, top}], gizmo: {origin, length, plane, x, y, z, yaw} | null}`. Read-only.
+     */
+    sceneScreen: () => toPage(h.sceneScreen(), canvas),
+    /** The page (CSS pixel) point of world point (x, y, z) in metres in the viewport's last frame, or null. */
+    sceneScreenOf: (x, y, z) => {
+      const p = h.sceneScreenOf(x, y, z);
+      if (!p) return null;
+      const r = canvas.getBoundingClientRect();
+      return [p[0] + r.left, p[1] + r.top];
+    },
+    /** The world point [x, y, z] (metres) at height z under the page (CSS pixel) point (x, y), or null. */
+    sceneWorldAt: (x, y, z) => {
+      const r = canvas.getBoundingClientRect();
+      return h.sceneWorldAt(x - r.left, y - r.top, z) ?? null;
+    },
+    /** The open scene's environment JSON text (as the Scene tab shows it). Read-only. */
+    sceneJson: () => h.sceneJson(),
     /** Milliseconds from the start of page load to the first painted frame, or null. */
     firstFrameMs: () => h.firstFrameMs() ?? null,
     /** Whether the app panicked (it stops then), and the message. */

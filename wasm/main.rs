@@ -369,14 +369,60 @@ mod web {
         /// `bt-builder --screenshot --layout` writes it: `{window: [w, h], panels: {graph, text, viewport,
         /// chat}, nodes: [{id, label, rect, label_px}]}`, so a page can check the graph is legible.
         pub fn layout(&self) -> Result<JsValue, JsValue> {
-            let ctx = self
-                .facts
+            let ctx = self.ctx()?;
+            let v = self.with_app(|a| a.layout_json(&ctx))?;
+            js_sys::JSON::parse(&v.to_string())
+        }
+
+        /// Where the last frame drew the 3D viewport's scene, in CSS pixels from the canvas's top left
+        /// (what a page needs to click and drag there with real mouse events): the viewport's
+        /// rectangle and the head camera's inset over it, the selection and the hovered thing,
+        /// whether a gizmo drag is in progress, the scene revision (one per scene edit) and whether
+        /// Ctrl+Z has something to undo, each asset's, object's and location's base, centre and top
+        /// on screen, and the gizmo's grab points (`{zoom, viewport, inset, selection, hovered,
+        /// dragging, scene_revision, can_undo, items: [{kind, name, world, base, center, top}],
+        /// gizmo: {origin, length, plane, x, y, z, yaw} | null}`). Read-only.
+        #[wasm_bindgen(js_name = sceneScreen)]
+        pub fn scene_screen(&self) -> Result<JsValue, JsValue> {
+            let ctx = self.ctx()?;
+            let v = self.with_app(|a| a.scene_screen_json(&ctx))?;
+            js_sys::JSON::parse(&v.to_string())
+        }
+
+        /// The screen point `[x, y]` of the world point `(x, y, z)` (metres) in the viewport's last
+        /// frame, in CSS pixels from the canvas's top left as `sceneScreen()` gives them; `null` behind
+        /// the camera or before the viewport was drawn. Read-only.
+        #[wasm_bindgen(js_name = sceneScreenOf)]
+        pub fn scene_screen_of(&self, x: f64, y: f64, z: f64) -> Result<JsValue, JsValue> {
+            let ctx = self.ctx()?;
+            let p = self.with_app(|a| a.scene_screen_of(&ctx, [x, y, z]))?;
+            js_sys::JSON::parse(&serde_json::json!(p).to_string())
+        }
+
+        /// The world point `[x, y, z]` (metres) at height `z` under the screen point `(x, y)` (CSS
+        /// pixels from the canvas's top left) in the viewport's last frame: where the pointer's ray
+        /// meets that horizontal plane, as the gizmo's arrows measure a drag; `null` when it does not.
+        /// Read-only.
+        #[wasm_bindgen(js_name = sceneWorldAt)]
+        pub fn scene_world_at(&self, x: f32, y: f32, z: f64) -> Result<JsValue, JsValue> {
+            let ctx = self.ctx()?;
+            let p = self.with_app(|a| a.scene_world_at(&ctx, [x, y], z))?;
+            js_sys::JSON::parse(&serde_json::json!(p).to_string())
+        }
+
+        /// The open scene's environment JSON as the Scene tab and File → Save environment write it.
+        /// Read-only.
+        #[wasm_bindgen(js_name = sceneJson)]
+        pub fn scene_json(&self) -> Result<String, JsValue> {
+            self.with_app(|a| a.document().scene.environment.to_json_string())
+        }
+
+        fn ctx(&self) -> Result<egui::Context, JsValue> {
+            self.facts
                 .ctx
                 .borrow()
                 .clone()
-                .ok_or_else(|| err("the app is not running"))?;
-            let v = self.with_app(|a| a.layout_json(&ctx))?;
-            js_sys::JSON::parse(&v.to_string())
+                .ok_or_else(|| err("the app is not running"))
         }
 
         /// The built-in scenes and their trees: `{cafe: ["clear_cups"], ...}`.

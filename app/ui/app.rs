@@ -563,6 +563,105 @@ impl BtApp {
         self.layout_report(ctx, window)
     }
 
+    /// Where the last frame drew the 3D viewport's scene, for the browser handle's `sceneScreen()`:
+    /// screen points in CSS pixels from the canvas's top left (egui points times the zoom factor, which
+    /// eframe's web runner divides pointer positions by; the device pixel ratio does not enter), so a
+    /// page can send real mouse events there. `{zoom, viewport: [x0, y0, x1, y1] or null, inset (the
+    /// head camera's, where clicks do not pick: [x0, y0, x1, y1] or null), selection, hovered: {kind,
+    /// name} or null, dragging, scene_revision, can_undo, items: [{kind, name, world,
+    /// base, center, top}], gizmo: {origin, length, plane, x, y, z, yaw} or null}`: `kind` is `asset`,
+    /// `object` or `location`; `world` is the base centre in metres; `base`, `center` and `top` are the
+    /// screen points of the base centre, the body's centre and the top face's centre (null behind the
+    /// camera); the gizmo's handles are the points to grab them at (`z` is null for a location) and its
+    /// `origin` (metres) and `length` (of the arrows, metres) place it in the world. All from the same
+    /// projector picking uses ([`super::scene_view::SceneView::projector`]).
+    pub fn scene_screen_json(&self, ctx: &egui::Context) -> serde_json::Value {
+        use super::scene_view::{model, Handle, SceneItem};
+        let zoom = ctx.zoom_factor();
+        let css = |p: egui::Pos2| serde_json::json!([p.x * zoom, p.y * zoom]);
+        let item = |i: &SceneItem| serde_json::json!({ "kind": i.kind(), "name": i.name() });
+        let view = &self.scene_view;
+        let proj = view.projector();
+        let shown = |p: &nalgebra::Point3<f64>| proj.and_then(|pr| pr.project(p)).map(css);
+        let items: Vec<serde_json::Value> = self
+            .core
+            .run()
+            .map(|r| {
+                let world = r.run.world();
+                let env = &self.core.document().scene.environment;
+                let reach = model::RobotReach::of(world);
+                model::things(world, &r.shown().snapshot, env, &reach)
+                    .iter()
+                    .map(|t| {
+                        let base = nalgebra::Point3::from(t.pose.translation.vector);
+                        serde_json::json!({
+                            "kind": t.item.kind(),
+                            "name": t.item.name(),
+                            "world": [base.x, base.y, base.z],
+                            "base": shown(&base),
+                            "center": shown(&t.center()),
+                            "top": shown(&t.top()),
+                        })
+                    })
+                    .collect()
+            })
+            .unwrap_or_default();
+        let gizmo = view.gizmo().map(|g| {
+            let at = |h: Handle| view.handle_pos(h).map(css);
+            serde_json::json!({
+                "origin": [g.origin.x, g.origin.y, g.origin.z],
+                "length": g.length,
+                "plane": at(Handle::Plane),
+                "x": at(Handle::X),
+                "y": at(Handle::Y),
+                "z": at(Handle::Z),
+                "yaw": at(Handle::Yaw),
+            })
+        });
+        let rect = |r: egui::Rect| {
+            [
+                r.min.x * zoom,
+                r.min.y * zoom,
+                r.max.x * zoom,
+                r.max.y * zoom,
+            ]
+        };
+        let viewport = proj.map(|p| rect(p.rect));
+        serde_json::json!({
+            "zoom": zoom,
+            "viewport": viewport,
+            "inset": view.inset().map(rect),
+            "selection": self.scene_selection().item.as_ref().map(item),
+            "hovered": view.hovered().map(item),
+            "dragging": view.dragging(),
+            "scene_revision": self.core.scene_revision(),
+            "can_undo": self.core.can_undo(),
+            "items": items,
+            "gizmo": gizmo,
+        })
+    }
+
+    /// The screen point of world point `p` (metres) in the viewport's last frame, in CSS pixels from
+    /// the canvas's top left as [`BtApp::scene_screen_json`] gives them; `None` before the viewport
+    /// was drawn or behind the camera.
+    pub fn scene_screen_of(&self, ctx: &egui::Context, p: [f64; 3]) -> Option<[f32; 2]> {
+        let zoom = ctx.zoom_factor();
+        self.scene_view
+            .screen_of(p)
+            .map(|s| [s.x * zoom, s.y * zoom])
+    }
+
+    /// The world point (metres) at height `z` under the screen point `at` (CSS pixels from the canvas's
+    /// top left, as [`BtApp::scene_screen_json`] gives them) in the viewport's last frame: where the
+    /// pointer's ray meets that horizontal plane, as the gizmo's arrows measure a drag. `None` before
+    /// the viewport was drawn or when the plane is not in front of the camera there.
+    pub fn scene_world_at(&self, ctx: &egui::Context, at: [f32; 2], z: f64) -> Option<[f64; 3]> {
+        let zoom = ctx.zoom_factor();
+        let p = egui::pos2(at[0] / zoom, at[1] / zoom);
+        let hit = self.scene_view.projector()?.ray(p)?.hit_plane_z(z)?;
+        Some([hit.x, hit.y, hit.z])
+    }
+
     /// Where the panels and the graph's nodes were drawn this frame, in physical pixels, as
     /// `{"window": [w, h], "panels": {name: [x0, y0, x1, y1] or null}, "nodes": [..]}` (`--layout`).
     /// "graph" is the graph's canvas (without its inspector); "chat" is null while the Scene tab shows.

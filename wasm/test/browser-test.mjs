@@ -2,8 +2,11 @@
 // Chromium (driven by playwright-core, never a downloaded browser), waits for the first frame, runs the
 // cafe demo through the JavaScript handle until the tree succeeds, opens a folder of published-layout
 // scene files through the handle, answers an "ask me" visual check (its camera image kept), opens a demo link that autoplays
-// another scene, and saves screenshots of the viewport and the tree. Any panic, page error or console
-// error fails it. Prints the .wasm size (raw and gzip) and the time from page load to the first frame.
+// another scene, edits the scene in the 3D viewport with real mouse and keyboard events (a click picks
+// the cup, a drag of the gizmo's x arrow moves it, Ctrl+Z restores the environment JSON exactly, a drag
+// onto the bucket changes asset_object_relations), and saves screenshots of the viewport and the tree.
+// Any panic, page error or console error fails it. Prints the .wasm size (raw and gzip) and the time from
+// page load to the first frame.
 //
 //   node wasm/test/browser-test.mjs [--dist DIR] [--out DIR] [--chromium PATH] [--no-webgpu]
 
@@ -296,6 +299,197 @@ async function firstFrame(page, timeout = 60000) {
     timeout,
   });
   return page.evaluate(() => window.btBuilder.state());
+}
+
+/**
+ * Waits until the app has drawn `n` more frames, so that the mouse and key events sent before have been
+ * seen by a frame (each handle call asks for a repaint, so polling the state draws frames too).
+ */
+async function frames(page, n = 2) {
+  await page.evaluate(async (n) => {
+    const bt = window.btBuilder;
+    const f0 = bt.state().frames;
+    const until = performance.now() + 5000;
+    while (bt.state().frames < f0 + n && performance.now() < until) {
+      await new Promise((r) => requestAnimationFrame(r));
+    }
+  }, n);
+}
+
+/** Whole CSS pixels: what the page's mouse events carry (MouseEvent.clientX is an integer). */
+const px = (p) => [Math.round(p[0]), Math.round(p[1])];
+
+/**
+ * A real click (playwright's mouse: move, press, release) at page point `p`. The release follows the
+ * press at once, as a person's does: eframe runs a frame on each of them, and a frame of headless
+ * Chromium's software GPU can take longer than egui's longest click (0.8 s).
+ */
+async function mouseClick(page, p) {
+  const [x, y] = px(p);
+  await page.mouse.move(x, y);
+  await frames(page);
+  await page.mouse.down();
+  await page.mouse.up();
+  await frames(page, 3);
+}
+
+/** A real drag: press at `from`, move to `to` in `n` steps (a frame each), release there. */
+async function mouseDrag(page, from, to, n) {
+  const [x0, y0] = px(from);
+  const [x1, y1] = px(to);
+  await page.mouse.move(x0, y0);
+  await frames(page);
+  await page.mouse.down();
+  await frames(page);
+  for (let k = 1; k <= n; k++) {
+    await page.mouse.move(Math.round(x0 + ((x1 - x0) * k) / n), Math.round(y0 + ((y1 - y0) * k) / n));
+    await frames(page, 1);
+  }
+  await page.mouse.up();
+  await frames(page, 3);
+}
+
+/**
+ * Scene editing in the 3D viewport with the mouse, as tests/ui_scene3d.rs does natively with egui
+ * pointer events: every edit goes through real mouse (and keyboard) events sent by playwright; the
+ * handle only reads where the viewport drew things (`sceneScreen()`, `sceneScreenOf()`,
+ * `sceneWorldAt()`), the environment JSON (`sceneJson()`) and the state. On a page of its own showing
+ * the cafe scene at tick 0: (1) a click on cup_1 selects it and shows the Scene tab and the gizmo,
+ * (2) a drag of the gizmo's x arrow by 0.10 m moves the cup that far in x as one scene edit, (3) Ctrl+Z
+ * restores the environment JSON byte for byte, (4) dragging the gizmo's centre square onto the bucket
+ * puts the cup in the bucket and `asset_object_relations` lists it there.
+ */
+async function sceneEditingWithTheMouse(browser, server, problems, args) {
+  const label = "scene 3D (mouse)";
+  const fail = (cond, message) => check(cond, `${label}: ${message}`);
+  const page = await openPage(browser, problems, "scene3d");
+  await page.goto(`${server.url}/?scene=cafe&session=0`, { waitUntil: "load" });
+  await firstFrame(page);
+  await frames(page, 3);
+  const screen = () => page.evaluate(() => window.btBuilder.sceneScreen());
+  const envText = () => page.evaluate(() => window.btBuilder.sceneJson());
+  const state = () => page.evaluate(() => window.btBuilder.state());
+  const chatShown = async () => (await page.evaluate(() => window.btBuilder.layout())).panels.chat !== null;
+  const item = (s, kind, name) => s.items.find((i) => i.kind === kind && i.name === name);
+  const inside = (b, p) => b && p && p[0] > b[0] && p[0] < b[2] && p[1] > b[1] && p[1] < b[3];
+  // Where a click picks: the view, not the head camera's inset over it.
+  const inView = (s, p) => inside(s.viewport, p) && !inside(s.inset, p);
+  const sel = (s) => (s.selection ? `${s.selection.kind} ${s.selection.name}` : "nothing");
+  const cupOf = (text) => JSON.parse(text).simulation.instances.cup_1;
+
+  // 1. Picking: a click on the cup selects it, the Scene tab opens, the gizmo sits on the cup.
+  const s0 = await screen();
+  fail(s0.viewport, "the 3D viewport was drawn (sceneScreen().viewport is null)");
+  // CSS pixels (sceneScreen) are the layout's physical pixels over the device pixel ratio.
+  const { lay, dpr } = await page.evaluate(() => ({ lay: window.btBuilder.layout(), dpr: window.devicePixelRatio }));
+  const panel = lay.panels.viewport.map((v) => v / dpr);
+  fail(
+    s0.viewport[0] >= panel[0] - 1 && s0.viewport[1] >= panel[1] - 1 && s0.viewport[2] <= panel[2] + 1 && s0.viewport[3] <= panel[3] + 1,
+    `the view ${JSON.stringify(s0.viewport)} is inside the viewport panel ${JSON.stringify(panel)} (CSS pixels, ratio ${dpr})`,
+  );
+  fail(s0.selection === null, `nothing is selected at first, not ${sel(s0)}`);
+  fail(await chatShown(), "the Chat tab shows at first");
+  const cup = item(s0, "object", "cup_1");
+  fail(cup && inView(s0, cup.center), `cup_1 is in the viewport: ${JSON.stringify(cup)} in ${JSON.stringify(s0.viewport)}`);
+  await mouseClick(page, cup.center);
+  const s1 = await screen();
+  console.log(`${label}: clicked cup_1 at ${px(cup.center)} -> selection ${sel(s1)}; viewport ${s1.viewport.map(Math.round)}`);
+  fail(s1.selection && s1.selection.kind === "object" && s1.selection.name === "cup_1",
+    `a click on the cup selects it, not ${sel(s1)}`);
+  fail(!(await chatShown()), "the pick shows the Scene tab (the Chat tab is still shown)");
+  fail(s1.gizmo && s1.gizmo.x && s1.gizmo.plane, `the gizmo shows on the cup: ${JSON.stringify(s1.gizmo)}`);
+
+  // 2. The x arrow: grab it and drag by what 0.10 m along x is on screen at the grab point (as the
+  //    arrow measures it: where the pointer's ray meets the plane at the cup's height). Mouse events
+  //    carry whole pixels, and x runs nearly towards the camera here (about 8 px for 0.10 m), so the
+  //    whole pixel nearest to 0.10 m is the target.
+  const before = await envText();
+  const p0 = cupOf(before).position;
+  const g = s1.gizmo;
+  const grab = px(g.x);
+  const aim = await page.evaluate(
+    ([gx, gy, z, want]) => {
+      const bt = window.btBuilder;
+      const at = bt.sceneWorldAt(gx, gy, z);
+      if (!at) return null;
+      const ideal = bt.sceneScreenOf(at[0] + want, at[1], at[2]);
+      if (!ideal) return { at, ideal };
+      let best = null;
+      for (let dx = -2; dx <= 2; dx++) {
+        for (let dy = -2; dy <= 2; dy++) {
+          const c = [Math.round(ideal[0]) + dx, Math.round(ideal[1]) + dy];
+          const w = bt.sceneWorldAt(c[0], c[1], z);
+          const m = w && w[0] - at[0];
+          if (w && (!best || Math.abs(m - want) < Math.abs(best.m - want))) best = { c, m };
+        }
+      }
+      return { at, ideal, best };
+    },
+    [...grab, p0[2], 0.1],
+  );
+  fail(aim, `the grab point ${grab} meets the plane z = ${p0[2]}`);
+  fail(aim.ideal && aim.best && inView(s1, aim.best.c), `0.10 m further along x is in the view: ${JSON.stringify(aim)}`);
+  const to = aim.best.c;
+  await mouseDrag(page, grab, to, 8);
+  const moved = await envText();
+  const s2 = await screen();
+  const p1 = cupOf(moved).position;
+  const dx = p1[0] - p0[0];
+  console.log(
+    `${label}: dragged the x arrow ${grab} -> ${to} (${aim.best.m.toFixed(4)} m along x there): ` +
+      `cup_1 ${JSON.stringify(p0)} -> ${JSON.stringify(p1)}; scene revision ${s1.scene_revision} -> ${s2.scene_revision}`,
+  );
+  fail(Math.abs(dx - 0.1) < 0.01, `the drag moves cup_1 about 0.10 m in x, not ${dx.toFixed(4)} m`);
+  fail(Math.abs(dx - aim.best.m) < 0.002,
+    `the cup moves by what the pointer's path measures (${aim.best.m.toFixed(4)} m), not ${dx.toFixed(4)} m`);
+  fail(Math.abs(p1[1] - p0[1]) < 1e-9, `y is unchanged: ${p0[1]} -> ${p1[1]}`);
+  fail(Math.abs(p1[2] - p0[2]) < 1e-9, `still resting on the table top: z ${p0[2]} -> ${p1[2]}`);
+  fail(s2.scene_revision === s1.scene_revision + 1,
+    `one scene edit for the whole drag (revision ${s1.scene_revision} -> ${s2.scene_revision})`);
+  fail(!s2.dragging && s2.can_undo, "the drag ended and can be undone");
+  const st = await state();
+  fail(/Moved instance 'cup_1'/.test(st.status), `the status says what moved: ${st.status}`);
+
+  // 3. Ctrl+Z on the keyboard restores the environment byte for byte.
+  await page.keyboard.press("Control+z");
+  await frames(page, 3);
+  const undone = await envText();
+  const s3 = await screen();
+  console.log(`${label}: Ctrl+Z -> the environment JSON ${undone === before ? "is" : "is NOT"} byte-identical (${undone.length} bytes)`);
+  fail(undone === before, `Ctrl+Z restores the environment JSON exactly (cup_1 at ${JSON.stringify(cupOf(undone).position)})`);
+  fail(s3.scene_revision === s2.scene_revision + 1, `the undo is one scene change (revision ${s3.scene_revision})`);
+
+  // 4. Drop the cup onto the bucket: the gizmo's centre square dragged over the bucket's top.
+  const relations = (text) => JSON.parse(text).asset_object_relations;
+  fail(!(relations(undone).bucket || []).some((r) => r.includes("cup")), "the bucket holds no cup at first");
+  let s4 = s3;
+  if (!(s4.selection && s4.selection.name === "cup_1")) {
+    await mouseClick(page, item(s4, "object", "cup_1").center);
+    s4 = await screen();
+  }
+  fail(s4.selection && s4.selection.name === "cup_1" && s4.gizmo, `cup_1 is selected again: ${sel(s4)}`);
+  const bucket = item(s4, "asset", "bucket");
+  fail(bucket && inView(s4, bucket.top), `the bucket's top is in the viewport: ${JSON.stringify(bucket)}`);
+  await mouseDrag(page, s4.gizmo.plane, bucket.top, 12);
+  const dropped = await envText();
+  const s5 = await screen();
+  const rel = relations(dropped);
+  const c = cupOf(dropped);
+  console.log(
+    `${label}: dragged the centre square ${px(s4.gizmo.plane)} -> the bucket ${px(bucket.top)}: cup_1 on ${c.asset} at ` +
+      `${JSON.stringify(c.position)}; asset_object_relations ${JSON.stringify(rel)}`,
+  );
+  fail(s5.scene_revision === s4.scene_revision + 1, `the drop is one scene edit (revision ${s4.scene_revision} -> ${s5.scene_revision})`);
+  fail(c.asset === "bucket", `cup_1 now starts in the bucket, not on ${c.asset}`);
+  fail(JSON.stringify(rel.bucket) === JSON.stringify(["(inside_something)cup"]),
+    `asset_object_relations.bucket lists the cup: ${JSON.stringify(rel.bucket)}`);
+  fail(JSON.stringify(rel.table) === JSON.stringify(["(on_something)cup"]), `cup_2 keeps the table's relation: ${JSON.stringify(rel.table)}`);
+  fail(!(await page.evaluate(() => window.btBuilder.hasPanicked())), "no panic");
+  const shot = path.join(args.out, "browser-scene3d.png");
+  await page.screenshot({ path: shot });
+  console.log(`${label}: passed; screenshot ${shot}`);
+  await page.close();
+  return { dx, revision: s5.scene_revision, bucket: rel.bucket };
 }
 
 async function launch(exe, extra) {
@@ -604,6 +798,10 @@ async function main() {
     console.log(`1280x800: ${lay.nodes.length} nodes inside the graph panel, labels >= ${summary.layout_1280x800.min_label_px.toFixed(1)} px`);
     await small.screenshot({ path: path.join(args.out, "browser-1280x800.png") });
     await small.close();
+
+    // 8c. Scene editing in the 3D viewport with real mouse and keyboard events: pick, drag the gizmo,
+    // Ctrl+Z, drop onto the bucket.
+    summary.scene3d = await sceneEditingWithTheMouse(browser, server, problems, args);
     await page.close();
   } finally {
     await browser.close();

@@ -126,6 +126,8 @@ pub struct SceneView {
     /// The asset just moved and the location nearest to it, waiting for "Also relate?".
     confirm: Option<(String, String)>,
     projector: Option<Projector>,
+    /// The head camera's inset over the view in the last frame (no picking there).
+    inset: Option<egui::Rect>,
     gizmo: Option<gizmo::Gizmo>,
     hover: Option<SceneItem>,
     /// The text shown for the hovered thing.
@@ -157,6 +159,12 @@ impl SceneView {
         self.projector
     }
 
+    /// The head camera's inset drawn over the view in the last frame, in points: clicks there do not
+    /// pick.
+    pub fn inset(&self) -> Option<egui::Rect> {
+        self.inset
+    }
+
     /// The screen point of world point `p` in the last frame.
     pub fn screen_of(&self, p: [f64; 3]) -> Option<egui::Pos2> {
         self.projector?.project(&pick::point(p))
@@ -165,6 +173,12 @@ impl SceneView {
     /// Where to grab gizmo handle `h` in the last frame (none without a selection).
     pub fn handle_pos(&self, h: Handle) -> Option<egui::Pos2> {
         self.gizmo.as_ref()?.grab_point(h)
+    }
+
+    /// The gizmo as the last frame drew it: its world origin and arrow length, its handles' screen
+    /// points (none without a selection).
+    pub fn gizmo(&self) -> Option<&gizmo::Gizmo> {
+        self.gizmo.as_ref()
     }
 
     /// What the pointer hovered in the last frame.
@@ -892,6 +906,7 @@ pub fn show(
     }
     view.gizmo = g;
     view.projector = Some(proj);
+    view.inset = Some(inset);
     view.hover_label = view.hover.as_ref().map(|item| hover_text(env, item));
     if let (Some(text), Some(p)) = (&view.hover_label, response.hover_pos()) {
         label(
