@@ -359,9 +359,10 @@ fn an_object_out_of_the_arms_reach_is_reported_with_the_reason() {
         "{}",
         f[0].message
     );
-    // The check judges as a run does: a cup the base must step closer for is not reported.
+    // The check judges as a run does: a cup the base must step closer for (0.30 m sideways, as a run of
+    // the cafe tree does) is not reported.
     let stepped = cafe_with(|v| {
-        v["simulation"]["instances"]["cup_2"]["position"] = serde_json::json!([0.95, 0.55, 0.75]);
+        v["simulation"]["instances"]["cup_2"]["position"] = serde_json::json!([0.7, 0.7, 0.75]);
     });
     let s2 = Setup::with_cafe_bot(stepped, scene.actions.clone()).unwrap();
     assert_eq!(reach_findings(&s2), vec![]);
@@ -492,7 +493,7 @@ fn the_scene_tab_palette_adds_duplicates_and_deletes_with_undo() {
     assert!(checks.layout.is_empty(), "{:?}", checks.layout);
     // Ctrl+Z undoes each edit, back to the demo exactly.
     for _ in 0..4 {
-        h.state_mut().send(Command::Undo);
+        h.state_mut().send(Command::Undo).expect("undo");
         h.run_steps(2);
     }
     assert_eq!(
@@ -511,10 +512,12 @@ fn an_object_moved_out_of_reach_is_outlined_red_and_listed_in_the_editor() {
     let far = cafe_with(|v| {
         v["simulation"]["instances"]["cup_2"]["position"] = serde_json::json!([1.12, 0.65, 0.75]);
     });
-    h.state_mut().send(Command::SetEnvironment {
-        environment: Box::new(far),
-        change: "moved cup_2 to the far corner".into(),
-    });
+    h.state_mut()
+        .send(Command::SetEnvironment {
+            environment: Box::new(far),
+            change: "moved cup_2 to the far corner".into(),
+        })
+        .expect("applied");
     run_checks(&mut h);
     assert_eq!(
         h.state().scene_view().flagged(),
@@ -526,7 +529,7 @@ fn an_object_moved_out_of_reach_is_outlined_red_and_listed_in_the_editor() {
         .count();
     assert!(listed >= 1, "the editor lists the reach finding");
     // Moving it back clears it.
-    h.state_mut().send(Command::Undo);
+    h.state_mut().send(Command::Undo).expect("undo");
     run_checks(&mut h);
     assert!(h.state().scene_view().flagged().is_empty());
 }

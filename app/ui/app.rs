@@ -21,6 +21,8 @@ enum DialogKind {
     OpenLog,
     SaveTree,
     SaveEnvironment,
+    /// A folder for File > New scene.
+    NewScene,
 }
 
 /// Which tab the left column shows.
@@ -48,6 +50,8 @@ pub struct BtApp {
     #[cfg(not(target_arch = "wasm32"))]
     eval: super::eval_panel::EvalPanel,
     scene_editor: super::scene_editor::SceneEditorState,
+    /// File > New scene's window is open, with the action set chosen.
+    new_scene: Option<String>,
     /// The viewport's scene-authoring state (overlays, the gizmo's drag); the selection it shares with
     /// the scene editor lives in `scene_editor.selection`.
     scene_view: super::scene_view::SceneView,
@@ -106,6 +110,7 @@ impl BtApp {
             #[cfg(not(target_arch = "wasm32"))]
             eval: Default::default(),
             scene_editor: Default::default(),
+            new_scene: None,
             scene_view: Default::default(),
             start,
             frames_drawn: 0,
@@ -325,6 +330,19 @@ impl BtApp {
                     ui.close();
                     out.push(Command::OpenDemo);
                 }
+                if ui
+                    .button("New scene…")
+                    .on_hover_text("An empty scene: the floor and the robot at a first location; build it in the Scene tab")
+                    .clicked()
+                {
+                    ui.close();
+                    self.new_scene = Some(
+                        crate::scene::builtin::ACTION_SETS
+                            .first()
+                            .map(|(n, _)| n.to_string())
+                            .unwrap_or_default(),
+                    );
+                }
             });
             ui.menu_button("Edit", |ui| {
                 if ui
@@ -428,6 +446,56 @@ impl BtApp {
         });
     }
 
+    /// File > New scene: choose the action set, then (natively) the folder it is written into; the
+    /// browser keeps the new scene in memory (File > Save environment downloads it).
+    fn new_scene_window(&mut self, ctx: &egui::Context) {
+        let Some(mut actions) = self.new_scene.clone() else {
+            return;
+        };
+        let mut open = true;
+        let mut create = false;
+        egui::Window::new("New scene")
+            .collapsible(false)
+            .resizable(false)
+            .open(&mut open)
+            .show(ctx, |ui| {
+                ui.label("The floor and the robot at a first location (start_area), nothing else.");
+                ui.label("Add assets and objects in the Scene tab's palette.");
+                ui.horizontal(|ui| {
+                    ui.label("Action set");
+                    egui::ComboBox::from_id_salt("new_scene_actions")
+                        .selected_text(actions.clone())
+                        .show_ui(ui, |ui| {
+                            for (n, _) in crate::scene::builtin::ACTION_SETS {
+                                ui.selectable_value(&mut actions, n.to_string(), *n);
+                            }
+                        });
+                });
+                #[cfg(not(target_arch = "wasm32"))]
+                let label = "Choose a folder and create…";
+                #[cfg(target_arch = "wasm32")]
+                let label = "Create";
+                create = ui
+                    .button(label)
+                    .on_hover_text(
+                        "Writes environment.json and a copy of the action set as actions.json5",
+                    )
+                    .clicked();
+            });
+        self.new_scene = open.then_some(actions.clone());
+        if create {
+            #[cfg(not(target_arch = "wasm32"))]
+            {
+                self.dialog = Some(DialogKind::NewScene);
+            }
+            #[cfg(target_arch = "wasm32")]
+            {
+                self.new_scene = None;
+                self.queue.push(Command::NewScene { dir: None, actions });
+            }
+        }
+    }
+
     /// Opens the native file dialog asked for this frame on a worker thread, so the UI keeps drawing;
     /// the answer is picked up by [`BtApp::poll_dialog`] on a later frame.
     #[cfg(not(target_arch = "wasm32"))]
@@ -460,6 +528,9 @@ impl BtApp {
                 DialogKind::SaveEnvironment => rfd::FileDialog::new()
                     .set_title("Save environment.json into a folder")
                     .pick_folder(),
+                DialogKind::NewScene => rfd::FileDialog::new()
+                    .set_title("A folder for the new scene (empty or new)")
+                    .pick_folder(),
                 DialogKind::SaveTree => rfd::FileDialog::new()
                     .set_title("Save the tree")
                     .add_filter("MDSL", &["mdsl"])
@@ -488,6 +559,10 @@ impl BtApp {
                     (DialogKind::SaveEnvironment, Some(p)) => {
                         self.queue.push(Command::SaveEnvironment(Some(p)))
                     }
+                    (DialogKind::NewScene, Some(p)) => self.queue.push(Command::NewScene {
+                        dir: Some(p),
+                        actions: self.new_scene.take().unwrap_or_default(),
+                    }),
                     (_, Some(p)) => self.queue.push(Command::OpenPath(p)),
                     (_, None) => {}
                 }
@@ -788,6 +863,7 @@ impl eframe::App for BtApp {
             }
         }
         self.discard_prompt(&ctx);
+        self.new_scene_window(&ctx);
         self.log_window.show(&ctx, &self.core, &mut self.queue);
         #[cfg(not(target_arch = "wasm32"))]
         {
