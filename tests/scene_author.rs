@@ -421,6 +421,16 @@ fn tempdir(tag: &str) -> std::path::PathBuf {
 
 // --- the app, with pointer events
 
+/// Writes the current frame to `$BT_SCENE_PNG_DIR/<name>.png` when that variable is set (for looking at
+/// the app; nothing is compared).
+fn save_png(h: &mut egui_kittest::Harness<'static, bt_builder::ui::BtApp>, name: &str) {
+    if let Ok(dir) = std::env::var("BT_SCENE_PNG_DIR") {
+        let img = h.render().expect("wgpu render");
+        img.save(Path::new(&dir).join(format!("{name}.png")))
+            .expect("write png");
+    }
+}
+
 fn run_checks(h: &mut egui_kittest::Harness<'static, bt_builder::ui::BtApp>) {
     for _ in 0..50 {
         h.run_steps(1);
@@ -441,7 +451,7 @@ fn the_scene_tab_palette_adds_duplicates_and_deletes_with_undo() {
     h.run_steps(3);
     let before = h.state().document().scene.environment.to_json_string();
     // The palette starts on Cup, on the first asset (the table): add one.
-    h.get_by_label("＋ Add").click();
+    h.get_by_label("+ Add").click();
     h.run_steps(3);
     let env = h.state().document().scene.environment.clone();
     assert!(
@@ -455,7 +465,7 @@ fn the_scene_tab_palette_adds_duplicates_and_deletes_with_undo() {
         "the new cup is selected"
     );
     // Duplicate it (the selection's bar), then delete the copy.
-    h.get_all_by_label("⧉ Duplicate").next().unwrap().click();
+    h.get_all_by_label("Duplicate").next().unwrap().click();
     h.run_steps(3);
     assert!(h
         .state()
@@ -468,7 +478,7 @@ fn the_scene_tab_palette_adds_duplicates_and_deletes_with_undo() {
         h.state().scene_selection().item,
         Some(SceneItem::Instance("cup_4".into()))
     );
-    h.get_all_by_label("🗑 Delete").next().unwrap().click();
+    h.get_all_by_label("Delete").next().unwrap().click();
     h.run_steps(3);
     assert!(!h
         .state()
@@ -480,7 +490,7 @@ fn the_scene_tab_palette_adds_duplicates_and_deletes_with_undo() {
     // Choose a cabinet: added at the first location, clear of the table.
     h.get_by_label("Cabinet with a door").click();
     h.run_steps(2);
-    h.get_by_label("＋ Add").click();
+    h.get_by_label("+ Add").click();
     h.run_steps(3);
     let env = h.state().document().scene.environment.clone();
     assert!(
@@ -491,6 +501,7 @@ fn the_scene_tab_palette_adds_duplicates_and_deletes_with_undo() {
     run_checks(&mut h);
     let checks = h.state().core().scene_checks();
     assert!(checks.layout.is_empty(), "{:?}", checks.layout);
+    save_png(&mut h, "palette_cabinet");
     // Ctrl+Z undoes each edit, back to the demo exactly.
     for _ in 0..4 {
         h.state_mut().send(Command::Undo).expect("undo");
@@ -524,6 +535,7 @@ fn an_object_moved_out_of_reach_is_outlined_red_and_listed_in_the_editor() {
         [SceneItem::Instance("cup_2".into())],
         "outlined in 3D"
     );
+    save_png(&mut h, "out_of_reach");
     let listed = h
         .query_all_by_label_contains("out of the arm's reach from 'table_area'")
         .count();

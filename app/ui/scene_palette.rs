@@ -195,8 +195,19 @@ pub fn show(
                 if !state.target.is_empty() && !options.contains(&state.target.as_str()) {
                     state.target.clear();
                 }
+                // Unless chosen here, the target is the selected location (for an asset) or asset
+                // (for an object), else the first one.
+                let selected = match (&sel.item, state.choice.0) {
+                    (Some(SceneItem::Location(n)), true) | (Some(SceneItem::Asset(n)), false) => {
+                        Some(n.clone())
+                    }
+                    _ => None,
+                };
                 let shown = if state.target.is_empty() {
-                    options.first().copied().unwrap_or("—").to_string()
+                    selected
+                        .clone()
+                        .or_else(|| options.first().map(|o| o.to_string()))
+                        .unwrap_or_else(|| "—".into())
                 } else {
                     state.target.clone()
                 };
@@ -228,8 +239,12 @@ pub fn show(
                     ui.checkbox(&mut state.stained, "stained")
                         .on_hover_text("Starts empty but stained, as a used cup (hidden: stained)");
                 }
-                if ui.button("＋ Add").clicked() {
-                    match add_from_palette(env, state) {
+                if ui.button("+ Add").clicked() {
+                    let mut asked = state.clone();
+                    if asked.target.is_empty() {
+                        asked.target = selected.unwrap_or_default();
+                    }
+                    match add_from_palette(env, &asked) {
                         Ok((e, change, item)) => {
                             state.error = None;
                             sel.item = Some(item);
@@ -282,6 +297,9 @@ fn selection_bar(
     out
 }
 
+/// An edit of the selection: the new environment, what changed and the selection after it.
+pub type ItemEdit = (Environment, String, Option<SceneItem>);
+
 /// A rename field, Duplicate and Delete for `item` (the Scene tab's bar and the 3D viewport's row share
 /// it). Returns the edit asked for: the new environment, what changed and the selection after it.
 pub fn item_actions(
@@ -290,7 +308,7 @@ pub fn item_actions(
     rename: &mut Option<(SceneItem, String)>,
     item: &SceneItem,
     salt: &str,
-) -> Option<Result<(Environment, String, Option<SceneItem>), String>> {
+) -> Option<Result<ItemEdit, String>> {
     let mut text = match rename {
         Some((it, t)) if it == item => t.clone(),
         _ => item.name().to_string(),
@@ -314,14 +332,14 @@ pub fn item_actions(
         }
     }
     if ui
-        .button("⧉ Duplicate")
+        .button("Duplicate")
         .on_hover_text("A copy beside it, under the next free name")
         .clicked()
     {
         asked = Some(edits::duplicate_item(env, item).map(|(e, c, n)| (e, c, Some(n))));
     }
     if ui
-        .button("🗑 Delete")
+        .button("Delete")
         .on_hover_text("Remove it and the references to it (refused while something depends on it)")
         .clicked()
     {

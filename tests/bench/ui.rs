@@ -120,7 +120,14 @@ fn many_cups(cafe: &str, n: usize) -> String {
 /// tab open, every overlay on, a cup selected, the pointer over the viewport.
 /// With `chat_tab` the Chat tab is shown instead of the Scene tab after the pick; with `overlays`
 /// false the locations, relations and reach overlays are off.
-fn scene_frames(frames: usize, chat_tab: bool, overlays: bool) -> Result<(f64, f64), String> {
+/// With `settle` the reach check of the new scene finishes first (one object per frame); without it the
+/// frames measured are the ones it runs in.
+fn scene_frames(
+    frames: usize,
+    chat_tab: bool,
+    overlays: bool,
+    settle: bool,
+) -> Result<(f64, f64), String> {
     use bt_builder::appcore::Command;
     let opts = start(None);
     let mut h = Harness::builder()
@@ -168,6 +175,15 @@ fn scene_frames(frames: usize, chat_tab: bool, overlays: bool) -> Result<(f64, f
     if chat_tab {
         h.get_by_label("Chat").click();
         h.run_steps(3);
+    }
+    if settle {
+        for _ in 0..1000 {
+            let (done, all) = h.state().core().scene_checks().progress;
+            if done == all {
+                break;
+            }
+            h.run_steps(1);
+        }
     }
     let mut times = Vec::with_capacity(frames);
     for k in 0..frames {
@@ -224,7 +240,7 @@ fn main() {
         (true, true, "Chat tab, overlays on"),
         (false, false, "Scene tab open, overlays off"),
     ] {
-        match scene_frames(200, chat, overlays) {
+        match scene_frames(200, chat, overlays, true) {
             Ok((m, p)) => println!(
                 "  app, 200-instance scene, {what}, a cup selected, pointer hovering, CPU: {m:.3} ms (p95 {p:.3}), {:.1}x the baseline",
                 m / b.max(1e-9)
@@ -232,7 +248,14 @@ fn main() {
             Err(e) => println!("  200-instance scene ({what}): not measured: {e}"),
         }
     }
-    match scene_frames(200, false, true) {
+    match scene_frames(200, false, true, false) {
+        Ok((m, p)) => println!(
+            "  app, 200-instance scene just applied, Scene tab open, overlays on, while the reach check runs (one object a frame), CPU: {m:.3} ms (p95 {p:.3}), {:.1}x the baseline",
+            m / b.max(1e-9)
+        ),
+        Err(e) => println!("  200-instance scene (reach check running): not measured: {e}"),
+    }
+    match scene_frames(200, false, true, true) {
         Ok((m, p)) => {
             println!(
                 "  app, 200-instance scene, Scene tab open, overlays on, a cup selected, pointer hovering, CPU: {m:.3} ms (p95 {p:.3}), {:.1}x the baseline",
