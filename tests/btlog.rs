@@ -973,3 +973,80 @@ fn the_layout_numbers_nodes_as_the_real_btcpp_does() {
         );
     }
 }
+
+/// The graph of a real BT.CPP log (`LogGraph`): one node per BT.CPP node under the root, nested as BT.CPP
+/// nests them, titled with the node's type and named by its `name`; the app draws it in the log window,
+/// coloured at the cursor, with a node's history on selection.
+#[test]
+fn a_real_logs_tree_shows_in_the_graph_nested_as_btcpp_nests_it() {
+    use bt_builder::appcore::{Command as AppCommand, LogGraph, LogView};
+    use bt_builder::tree::NodeKind;
+    let r = real();
+    let v = LogView::open("real.btlog", &r.bytes).expect("opens");
+    let log = v.log();
+    let g = LogGraph::of(log);
+    assert_eq!(
+        g.tree.len(),
+        log.nodes.len() + 1,
+        "every node, and the root"
+    );
+    let root = g.tree.main_root().expect("a root");
+    for n in &log.nodes {
+        let id = g.node[&n.uid];
+        assert_eq!(g.uid[&id], n.uid);
+        let want = n.parent.map(|p| g.node[&p]).unwrap_or(root);
+        assert_eq!(
+            g.tree.parent(id),
+            Some(want),
+            "{} sits under its BT.CPP parent",
+            n.path
+        );
+        match &g.tree.node(id).kind {
+            NodeKind::Action(c) => {
+                assert_eq!(c.name, n.kind);
+                if n.name != n.kind {
+                    assert_eq!(c.args.len(), 1, "{}: its name is shown", n.path);
+                }
+            }
+            k => panic!("{}: drawn as {k:?}", n.path),
+        }
+    }
+    // A node's history is its transitions in order.
+    let t0 = log.transitions[0].clone();
+    let h = v.history(t0.uid);
+    assert!(!h.is_empty() && h.iter().all(|t| t.uid == t0.uid));
+    assert!(h.windows(2).all(|w| w[0].t <= w[1].t));
+    // A hostile file whose parents loop still gives a tree (the node hangs under the root).
+    let mut bad = log.clone();
+    let (a, b) = (bad.nodes[1].uid, bad.nodes[2].uid);
+    bad.nodes[1].parent = Some(b);
+    bad.nodes[2].parent = Some(a);
+    let gb = LogGraph::of(&bad);
+    assert_eq!(gb.tree.len(), bad.nodes.len() + 1);
+    assert_eq!(
+        gb.tree.all_preorder().len(),
+        gb.tree.len(),
+        "no cycle, nothing lost"
+    );
+    // The app shows it in the log window and keeps drawing while the cursor moves.
+    let mut h = crate::support::app::app_with(crate::support::app::no_session());
+    h.run_steps(2);
+    h.state_mut()
+        .send(AppCommand::OpenLog {
+            name: "real.btlog".into(),
+            bytes: r.bytes.clone(),
+        })
+        .expect("opens in the app");
+    h.run_steps(3);
+    for k in 0..5 {
+        h.state_mut()
+            .send(AppCommand::LogStep(true))
+            .expect("steps");
+        h.run_steps(1);
+        assert!(h.state().core().log_view().is_some(), "step {k}");
+    }
+    if let Ok(dir) = std::env::var("BT_SCENE_PNG_DIR") {
+        let img = h.render().expect("wgpu render");
+        img.save(Path::new(&dir).join("btlog_graph.png")).unwrap();
+    }
+}

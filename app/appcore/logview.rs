@@ -3,6 +3,69 @@
 //! node's status at the cursor, per-node statistics and a filter by node name and time range.
 
 use crate::btlog::{BtLog, NodeStats, Status, Transition};
+use crate::tree::{Arg, Call, Node, NodeId, NodeKind, Tree};
+use std::collections::HashMap;
+
+/// A log's tree as the graph editor draws it: one node per BehaviorTree.CPP node, titled with its type
+/// (`Sequence`, `SubTree`, an action's ID) and, when it differs, its name as the argument, under an
+/// unnamed root; subtree instances sit under their `SubTree` node as BT.CPP nests them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LogGraph {
+    /// The tree to draw (display only: the nodes are not MDSL nodes).
+    pub tree: Tree,
+    /// BT.CPP's uid of each graph node.
+    pub uid: HashMap<NodeId, u16>,
+    /// The graph node of each uid.
+    pub node: HashMap<u16, NodeId>,
+}
+
+impl LogGraph {
+    /// Builds the graph of `log`'s nodes (in their order; a node whose parent is unknown hangs under the
+    /// root).
+    pub fn of(log: &BtLog) -> LogGraph {
+        let mut tree = Tree::new();
+        let root = tree.alloc(Node::new(NodeKind::Root { name: None }));
+        tree.add_root(root);
+        let mut node = HashMap::new();
+        let mut uid = HashMap::new();
+        for n in &log.nodes {
+            if node.contains_key(&n.uid) {
+                continue;
+            }
+            let args = if n.name != n.kind && !n.name.is_empty() {
+                vec![Arg::Str(n.name.clone())]
+            } else {
+                Vec::new()
+            };
+            let id = tree.alloc(Node::new(NodeKind::Action(Call {
+                name: n.kind.clone(),
+                args,
+            })));
+            node.insert(n.uid, id);
+            uid.insert(id, n.uid);
+        }
+        // A parent comes before its children in the file (BT.CPP writes them so); one that does not (a
+        // damaged or hostile file) hangs the node under the root, so the graph never has a cycle. A uid
+        // seen twice keeps its first node.
+        let mut seen: HashMap<u16, usize> = HashMap::new();
+        for (i, n) in log.nodes.iter().enumerate() {
+            seen.entry(n.uid).or_insert(i);
+        }
+        for (i, n) in log.nodes.iter().enumerate() {
+            if seen.get(&n.uid) != Some(&i) {
+                continue;
+            }
+            let child = node[&n.uid];
+            let parent = n
+                .parent
+                .filter(|p| seen.get(p).is_some_and(|&j| j < i))
+                .and_then(|p| node.get(&p).copied())
+                .unwrap_or(root);
+            tree.attach(parent, child);
+        }
+        LogGraph { tree, uid, node }
+    }
+}
 
 /// An opened log and where the user is in it.
 #[derive(Debug, Clone)]
@@ -69,6 +132,20 @@ impl LogView {
             }
         }
         now
+    }
+
+    /// The session's tree as a graph ([`LogGraph`]).
+    pub fn graph(&self) -> LogGraph {
+        LogGraph::of(self.log())
+    }
+
+    /// Node `uid`'s transitions in time order (its history, as the inspector shows a simulated node's).
+    pub fn history(&self, uid: u16) -> Vec<&Transition> {
+        self.log()
+            .transitions
+            .iter()
+            .filter(|t| t.uid == uid)
+            .collect()
     }
 
     /// Moves the cursor to the next (`forward`) or previous transition time among the filtered ones.

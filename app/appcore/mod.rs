@@ -28,7 +28,7 @@ pub use document::{changed_between, Document};
 pub use links::{DemoLink, NodeSummary, RunSummary};
 #[cfg(not(target_arch = "wasm32"))]
 pub use live::Live;
-pub use logview::LogView;
+pub use logview::{LogGraph, LogView};
 pub use run_state::{Frame, PerceptionKind, RunState};
 pub use session::Session;
 #[cfg(target_arch = "wasm32")]

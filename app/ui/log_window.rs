@@ -1,9 +1,15 @@
-//! The window of a BehaviorTree.CPP log opened for replay ([`crate::appcore::LogView`]): the node table
-//! as a tree coloured by each node's status at the cursor, a time slider with step buttons, the filtered
-//! transitions (click one to go there) and per-node statistics (time spent RUNNING, counts per status).
+//! The window of a BehaviorTree.CPP log opened for replay or a tree watched live
+//! ([`crate::appcore::LogView`]): the tree in the graph editor coloured by each node's status at the
+//! cursor (click a node for its history; right-click for a breakpoint when live), a time slider with step
+//! buttons, the node table, the filtered transitions (click one to go there) and per-node statistics
+//! (time spent RUNNING, counts per status).
 
-use crate::appcore::{AppCore, Command};
+use crate::appcore::{AppCore, Command, LogView};
 use crate::btlog::Status;
+use crate::exec::State;
+use crate::tree::NodeId;
+use crate::ui::graph::{GraphAction, GraphEditor, GraphInput};
+use std::collections::{HashMap, HashSet};
 
 /// A live connection's state, its errors, the nodes stopped at a breakpoint (with Release buttons) and
 /// the blackboards.
@@ -70,6 +76,118 @@ pub struct LogWindow {
     to: String,
     /// The "Connect to BehaviorTree.CPP" window is open, with the address typed.
     pub connect: Option<String>,
+    /// The log's tree in the graph editor (read-only).
+    graph: GraphEditor,
+    /// The node whose history is shown (BT.CPP uid).
+    pub selected: Option<u16>,
+}
+
+/// The graph's fill for a BT.CPP status (IDLE and SKIPPED are not running).
+fn state_of(s: Status) -> Option<State> {
+    match s {
+        Status::Running => Some(State::Running),
+        Status::Success => Some(State::Succeeded),
+        Status::Failure => Some(State::Failed),
+        Status::Idle | Status::Skipped => None,
+    }
+}
+
+impl LogWindow {
+    /// The tree in the graph editor, coloured at the cursor; a click selects a node (its history shows
+    /// below), a right-click's breakpoint goes to the watched process. Edits are refused: the tree is
+    /// the robot's.
+    fn tree_graph(
+        &mut self,
+        ui: &mut egui::Ui,
+        v: &LogView,
+        breakpoints: &HashSet<u16>,
+        live: bool,
+        out: &mut Vec<Command>,
+    ) {
+        let g = v.graph();
+        let at: HashMap<u16, Status> = v.statuses().into_iter().collect();
+        let states = |id: NodeId| {
+            g.uid
+                .get(&id)
+                .and_then(|u| at.get(u))
+                .and_then(|s| state_of(*s))
+        };
+        let bps: HashSet<NodeId> = breakpoints
+            .iter()
+            .filter_map(|u| g.node.get(u).copied())
+            .collect();
+        let (changed, findings) = (HashSet::new(), HashMap::new());
+        let input = GraphInput {
+            tree: &g.tree,
+            states: &states,
+            changed: &changed,
+            breakpoints: &bps,
+            findings: &findings,
+            names: &[],
+        };
+        let actions = ui
+            .allocate_ui(egui::vec2(ui.available_width(), 300.0), |ui| {
+                ui.set_min_size(egui::vec2(ui.available_width(), 300.0));
+                self.graph.show(ui, &input)
+            })
+            .inner;
+        for a in actions {
+            match a {
+                GraphAction::Select(id) => self.selected = g.uid.get(&id).copied(),
+                GraphAction::ToggleBreakpoint(id) if live => {
+                    if let Some(u) = g.uid.get(&id) {
+                        out.push(Command::BtcppBreakpoint(*u));
+                    }
+                }
+                GraphAction::ToggleBreakpoint(_) => out.push(Command::SetStatus(
+                    "Breakpoints are set on a live tree (File > Connect to BehaviorTree.CPP…), not on a log."
+                        .into(),
+                )),
+                GraphAction::Edit(_) => out.push(Command::SetStatus(
+                    "The BehaviorTree.CPP tree is shown as the robot runs it and cannot be edited here."
+                        .into(),
+                )),
+            }
+        }
+        if let Some(uid) = self.selected {
+            let Some(n) = v.log().node(uid) else {
+                self.selected = None;
+                return;
+            };
+            let hist = v.history(uid);
+            ui.horizontal_wrapped(|ui| {
+                ui.strong(format!("{} ({})", n.name, n.kind));
+                ui.weak(format!(
+                    "uid {uid} · {} · {} transitions",
+                    n.path,
+                    hist.len()
+                ));
+                if let Some(st) = v.stats().into_iter().find(|s| s.uid == uid) {
+                    ui.weak(format!("· {:.3} s RUNNING", st.running));
+                }
+            });
+            egui::ScrollArea::vertical()
+                .id_salt("btlog_node_history")
+                .max_height(110.0)
+                .show(ui, |ui| {
+                    for t in hist.iter().take(2000) {
+                        let now = (t.t - v.cursor).abs() < 1e-9;
+                        let text = format!("{:9.3} s  {} -> {}", t.t, t.from.name(), t.to.name());
+                        let rich = egui::RichText::new(text)
+                            .monospace()
+                            .small()
+                            .color(colour(t.to));
+                        let r = ui.add(
+                            egui::Label::new(if now { rich.strong() } else { rich })
+                                .sense(egui::Sense::click()),
+                        );
+                        if r.on_hover_text("Show the tree at this time").clicked() {
+                            out.push(Command::LogCursor(t.t));
+                        }
+                    }
+                });
+        }
+    }
 }
 
 impl LogWindow {
@@ -135,7 +253,7 @@ impl LogWindow {
         egui::Window::new(format!("BehaviorTree.CPP log: {}", v.name))
             .id(egui::Id::new("btlog_window"))
             .open(&mut open)
-            .default_size([560.0, 520.0])
+            .default_size([720.0, 760.0])
             .show(ctx, |ui| {
                 #[cfg(not(target_arch = "wasm32"))]
                 if let Some(l) = core.live() {
@@ -193,6 +311,15 @@ impl LogWindow {
                     }
                 });
                 ui.separator();
+                #[cfg(not(target_arch = "wasm32"))]
+                let (bps, live): (HashSet<u16>, bool) = core
+                    .live()
+                    .map(|l| (l.breakpoints.iter().copied().collect(), l.hooks_supported != Some(false)))
+                    .unwrap_or_default();
+                #[cfg(target_arch = "wasm32")]
+                let (bps, live): (HashSet<u16>, bool) = (HashSet::new(), false);
+                self.tree_graph(ui, v, &bps, live, out);
+                ui.separator();
                 let statuses = v.statuses();
                 ui.columns(2, |cols| {
                     cols[0].strong(format!("Nodes at {:.3} s", v.cursor));
@@ -224,7 +351,9 @@ impl LogWindow {
                                         out.push(Command::BtcppBreakpoint(n.uid));
                                     }
                                 }
-                                ui.colored_label(colour(s), "●");
+                                // A dot in the status's colour (painted: the default fonts lack a bullet).
+                                let (r, painter) = ui.allocate_painter(egui::vec2(10.0, 10.0), egui::Sense::hover());
+                                painter.circle_filled(r.rect.center(), 4.0, colour(s));
                                 ui.label(format!("{} ({})", n.name, n.kind)).on_hover_text(format!("uid {} · {} · {}", n.uid, n.path, s.name()));
                             });
                         }
@@ -232,7 +361,7 @@ impl LogWindow {
                     cols[1].strong("Transitions");
                     egui::ScrollArea::vertical().id_salt("btlog_transitions").max_height(300.0).show(&mut cols[1], |ui| {
                         for t in v.filtered().take(2000) {
-                            let text = format!("{:9.3}  {}  {} → {}", t.t, t.path, t.from.name(), t.to.name());
+                            let text = format!("{:9.3}  {}  {} -> {}", t.t, t.path, t.from.name(), t.to.name());
                             let r = ui.add(
                                 egui::Label::new(egui::RichText::new(text).monospace().small().color(colour(t.to)))
                                     .sense(egui::Sense::click()),
