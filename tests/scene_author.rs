@@ -431,6 +431,16 @@ fn save_png(h: &mut egui_kittest::Harness<'static, bt_builder::ui::BtApp>, name:
     }
 }
 
+/// The app on the cafe demo with the Scene tab shown.
+fn scene_tab() -> egui_kittest::Harness<'static, bt_builder::ui::BtApp> {
+    use egui_kittest::kittest::Queryable;
+    let mut h = app_with(no_session());
+    h.run_steps(3);
+    h.get_by_label("Scene").click();
+    h.run_steps(3);
+    h
+}
+
 fn run_checks(h: &mut egui_kittest::Harness<'static, bt_builder::ui::BtApp>) {
     for _ in 0..50 {
         h.run_steps(1);
@@ -445,10 +455,7 @@ fn run_checks(h: &mut egui_kittest::Harness<'static, bt_builder::ui::BtApp>) {
 #[test]
 fn the_scene_tab_palette_adds_duplicates_and_deletes_with_undo() {
     use egui_kittest::kittest::Queryable;
-    let mut h = app_with(no_session());
-    h.run_steps(3);
-    h.get_by_label("Scene").click();
-    h.run_steps(3);
+    let mut h = scene_tab();
     let before = h.state().document().scene.environment.to_json_string();
     // The palette starts on Cup, on the first asset (the table): add one.
     h.get_by_label("+ Add").click();
@@ -516,10 +523,7 @@ fn the_scene_tab_palette_adds_duplicates_and_deletes_with_undo() {
 #[test]
 fn an_object_moved_out_of_reach_is_outlined_red_and_listed_in_the_editor() {
     use egui_kittest::kittest::Queryable;
-    let mut h = app_with(no_session());
-    h.run_steps(3);
-    h.get_by_label("Scene").click();
-    h.run_steps(3);
+    let mut h = scene_tab();
     let far = cafe_with(|v| {
         v["simulation"]["instances"]["cup_2"]["position"] = serde_json::json!([1.12, 0.65, 0.75]);
     });

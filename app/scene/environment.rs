@@ -297,6 +297,26 @@ impl Environment {
         )
     }
 
+    /// The JSON path of the paper's sections in the file: `$.environment` when the file wraps them, `$`
+    /// otherwise (what findings' paths start with).
+    pub fn sections_path(&self) -> json::JsonPath {
+        if self.wrapped {
+            json::JsonPath::root().key(ENVIRONMENT_KEY)
+        } else {
+            json::JsonPath::root()
+        }
+    }
+
+    /// The JSON path of the `simulation` block: inside the wrapped sections when it is nested there,
+    /// else at the top (`$.simulation`).
+    pub fn simulation_path(&self) -> json::JsonPath {
+        if self.simulation_nested {
+            self.sections_path().key(SIMULATION_KEY)
+        } else {
+            json::JsonPath::root().key(SIMULATION_KEY)
+        }
+    }
+
     /// The location named `name`, if it is understood.
     pub fn location(&self, name: &str) -> Option<&Location> {
         self.semantic_map_locations.as_ref()?.get(name)?.valid()

@@ -7,8 +7,7 @@
 //! the author meant) with the JSON path of the body concerned. A derived world (no `simulation` block) is
 //! laid out without overlaps by construction and is not checked here.
 
-use super::environment::{Environment, ENVIRONMENT_KEY, SIMULATION_KEY};
-use super::json::JsonPath;
+use super::environment::Environment;
 use super::names::Entry;
 use super::relation::ObjectState;
 use super::simulation::{Body, Shape};
@@ -117,16 +116,8 @@ pub fn layout_findings(env: &Environment) -> Vec<SceneFinding> {
     let Some(sim) = env.simulation.as_ref().and_then(Entry::valid) else {
         return out;
     };
-    let root = if env.wrapped {
-        JsonPath::root().key(ENVIRONMENT_KEY)
-    } else {
-        JsonPath::root()
-    };
-    let sim_path = if env.simulation_nested {
-        root.key(SIMULATION_KEY)
-    } else {
-        JsonPath::root().key(SIMULATION_KEY)
-    };
+    let root = env.sections_path();
+    let sim_path = env.simulation_path();
     let mut assets: Vec<(Solid, &Body)> = Vec::new();
     for (name, e) in sim.assets.iter().flat_map(|m| m.iter()) {
         let Some(b) = e.valid() else { continue };

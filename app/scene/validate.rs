@@ -198,11 +198,7 @@ impl<'a> Names<'a> {
 /// reported unknown, since the paper allows leaving sections out.
 pub fn validate(env: &Environment) -> Vec<SceneFinding> {
     let mut out = Out(Vec::new());
-    let root = if env.wrapped {
-        JsonPath::root().key(super::environment::ENVIRONMENT_KEY)
-    } else {
-        JsonPath::root()
-    };
+    let root = env.sections_path();
     if !env.wrapped {
         if let Some(v) = env.extra.get(super::environment::ENVIRONMENT_KEY) {
             out.error(
@@ -237,11 +233,7 @@ pub fn validate(env: &Environment) -> Vec<SceneFinding> {
     asset_object_relations(&names, &root, &mut out);
     location_asset_relations(&names, &root, &mut out);
     if let Some(sim) = &env.simulation {
-        let path = if env.simulation_nested {
-            root.key(super::environment::SIMULATION_KEY)
-        } else {
-            JsonPath::root().key(super::environment::SIMULATION_KEY)
-        };
+        let path = env.simulation_path();
         match sim {
             Entry::Valid(s) => simulation(&names, s, &path, &mut out),
             Entry::Invalid(v) => out.error(

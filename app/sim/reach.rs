@@ -12,9 +12,7 @@ use super::perception::GroundTruth;
 use super::run::Setup;
 use super::steps::{ActionRun, Context};
 use super::world::World;
-use crate::scene::{
-    Environment, JsonPath, SceneFinding, Severity, ENVIRONMENT_KEY, SIMULATION_KEY,
-};
+use crate::scene::{Environment, SceneFinding, Severity, ENVIRONMENT_KEY};
 use std::collections::hash_map::DefaultHasher;
 use std::collections::HashMap;
 use std::hash::{Hash, Hasher};
@@ -157,16 +155,7 @@ fn items(env: &Environment) -> Vec<Item> {
         section("objects_metadata"),
         section("assets_metadata"),
     ];
-    let root = if env.wrapped {
-        JsonPath::root().key(ENVIRONMENT_KEY)
-    } else {
-        JsonPath::root()
-    };
-    let sim_path = if env.simulation_nested {
-        root.key(SIMULATION_KEY)
-    } else {
-        JsonPath::root().key(SIMULATION_KEY)
-    };
+    let sim_path = env.simulation_path();
     let sim_value = sim.to_value();
     sim.instances
         .iter()
