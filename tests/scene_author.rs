@@ -251,6 +251,12 @@ fn a_new_scene_is_the_floor_and_the_robot_saved_as_a_folder() {
     let cup = p.object("cup").unwrap();
     scene::add_object_from(&mut env, cup, "table", cup.size, Map::new()).unwrap();
     assert!(
+        env.relations_of("table")
+            .iter()
+            .any(|r| r.object == "cup" && r.state == Some(ObjectState::OnSomething)),
+        "a new scene writes relations as the paper's examples do: (on_something)cup"
+    );
+    assert!(
         layout_findings(&env).is_empty(),
         "{:?}",
         layout_findings(&env)

@@ -293,7 +293,7 @@ pub fn free_spot_on(env: &Environment, asset: &str, size: [f64; 3]) -> Option<[f
 /// in) asset `asset`, at the first free spot there: its type is listed in `objects_metadata` when new,
 /// an instance `<type>_<n>` goes into `simulation.instances`, and the asset lists the type in
 /// `asset_object_relations` (with the `(on_something)` / `(inside_something)` prefix when the scene
-/// uses prefixes) unless it already does. Returns the instance's name.
+/// uses prefixes or has no entries yet) unless it already does. Returns the instance's name.
 pub fn add_object_from(
     env: &mut Environment,
     t: &Template,
@@ -333,7 +333,13 @@ pub fn add_object_from(
                 &ty,
             );
         }
-        let prefixed = scene_uses_prefixes(env) || env.asset_object_relations.is_none();
+        // The scene's habit; a scene with no entries yet (a new one) follows the paper's examples,
+        // which write `(on_something)cup`.
+        let no_entries = env.asset_object_relations.as_ref().is_none_or(|m| {
+            m.iter()
+                .all(|(_, l)| l.valid().is_some_and(|l| l.is_empty()))
+        });
+        let prefixed = scene_uses_prefixes(env) || no_entries;
         let state = if container {
             ObjectState::InsideSomething
         } else {
