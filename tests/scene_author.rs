@@ -437,6 +437,12 @@ fn save_png(h: &mut egui_kittest::Harness<'static, bt_builder::ui::BtApp>, name:
     }
 }
 
+/// The instance names of the app's scene.
+fn instances(h: &egui_kittest::Harness<'static, bt_builder::ui::BtApp>) -> Vec<String> {
+    let env = &h.state().document().scene.environment;
+    env.instance_names().iter().map(|s| s.to_string()).collect()
+}
+
 /// The app on the cafe demo with the Scene tab shown.
 fn scene_tab() -> egui_kittest::Harness<'static, bt_builder::ui::BtApp> {
     use egui_kittest::kittest::Queryable;
@@ -466,11 +472,10 @@ fn the_scene_tab_palette_adds_duplicates_and_deletes_with_undo() {
     // The palette starts on Cup, on the first asset (the table): add one.
     h.get_by_label("+ Add").click();
     h.run_steps(3);
-    let env = h.state().document().scene.environment.clone();
     assert!(
-        env.instance_names().contains(&"cup_3"),
+        instances(&h).contains(&"cup_3".into()),
         "{:?}",
-        env.instance_names()
+        instances(&h)
     );
     assert_eq!(
         h.state().scene_selection().item,
@@ -480,26 +485,14 @@ fn the_scene_tab_palette_adds_duplicates_and_deletes_with_undo() {
     // Duplicate it (the selection's bar), then delete the copy.
     h.get_all_by_label("Duplicate").next().unwrap().click();
     h.run_steps(3);
-    assert!(h
-        .state()
-        .document()
-        .scene
-        .environment
-        .instance_names()
-        .contains(&"cup_4"));
+    assert!(instances(&h).contains(&"cup_4".into()));
     assert_eq!(
         h.state().scene_selection().item,
         Some(SceneItem::Instance("cup_4".into()))
     );
     h.get_all_by_label("Delete").next().unwrap().click();
     h.run_steps(3);
-    assert!(!h
-        .state()
-        .document()
-        .scene
-        .environment
-        .instance_names()
-        .contains(&"cup_4"));
+    assert!(!instances(&h).contains(&"cup_4".into()));
     // Choose a cabinet: added at the first location, clear of the table.
     h.get_by_label("Cabinet with a door").click();
     h.run_steps(2);

@@ -7,7 +7,7 @@
 //! `simulation` block) gets the derived world written out first, since a palette item has a body.
 
 use super::edit::{
-    catalog_add, check_name, check_position, instances_mut, is_object_type, remove_from_relations,
+    catalog_add, check_name, check_position, is_object_type, remove_from_relations,
     rename_in_relations, rename_key, sim_mut, thing_name_taken, transact, write_derived_simulation,
 };
 use super::environment::{Catalog, Environment, Location};
@@ -227,8 +227,7 @@ pub fn add_asset_from(
     Ok(name)
 }
 
-/// The top (surface) or inside bottom (container) height of asset body `b`, and its footprint half
-/// extents in its own frame.
+/// The height objects rest at on asset body `b`: its top, or a container's inside bottom.
 fn rest_height(b: &Body, container: bool) -> f64 {
     let z = b.position.map(|p| p[2]).unwrap_or(0.0);
     let h = b.size.map(|s| s[2]).unwrap_or(0.0);
@@ -245,7 +244,7 @@ fn rest_height(b: &Body, container: bool) -> f64 {
 pub fn free_spot_on(env: &Environment, asset: &str, size: [f64; 3]) -> Option<[f64; 3]> {
     let sim = env.effective_sim()?;
     let b = sim.asset(asset)?;
-    let container = b.extra.get("kind").and_then(Value::as_str) == Some("container");
+    let container = b.is_container();
     let [px, py, _] = b.position?;
     let s = b.size?;
     let yaw = b.orientation.map(super::yaw_of).unwrap_or(0.0);
@@ -315,12 +314,8 @@ pub fn add_object_from(
     }
     let container = env
         .effective_sim()
-        .and_then(|s| s.asset(asset).cloned())
-        .ok_or_else(|| format!("asset '{asset}' has no body in the simulation"))?
-        .extra
-        .get("kind")
-        .and_then(Value::as_str)
-        == Some("container");
+        .and_then(|s| s.asset(asset).map(Body::is_container))
+        .ok_or_else(|| format!("asset '{asset}' has no body in the simulation"))?;
     let spot = free_spot_on(env, asset, size).ok_or_else(|| {
         format!("no room for a {size:?} m {ty} on '{asset}': move or remove something first")
     })?;
@@ -371,50 +366,6 @@ pub fn add_object_from(
         Ok(())
     })?;
     Ok(name)
-}
-
-/// Sets the size of asset or instance `name`'s body. An object resting on something keeps its base
-/// where it is; an asset grows from its base, so the objects on it are lifted or lowered with its top.
-pub fn set_body_size(env: &mut Environment, name: &str, size: [f64; 3]) -> Result<(), String> {
-    check_size(&format!("'{name}'"), size)?;
-    let size = round3(size);
-    transact(env, |env| {
-        let sim = explicit_sim(env)?;
-        if let Some(b) = sim
-            .assets
-            .as_mut()
-            .and_then(|m| m.get_mut(name))
-            .and_then(Entry::valid_mut)
-        {
-            let dz = size[2] - b.size.map(|s| s[2]).unwrap_or(size[2]);
-            let container = b.extra.get("kind").and_then(Value::as_str) == Some("container");
-            b.size = Some(size);
-            b.extra.shift_remove("size");
-            if !container && dz != 0.0 {
-                for (_, i) in instances_mut(env) {
-                    if i.asset.as_deref() == Some(name)
-                        && i.state
-                            .as_ref()
-                            .is_none_or(|s| *s == ObjectState::OnSomething)
-                    {
-                        if let Some(p) = i.body.position.as_mut() {
-                            p[2] = ((p[2] + dz) * 1000.0).round() / 1000.0;
-                        }
-                    }
-                }
-            }
-            return Ok(());
-        }
-        let inst = sim
-            .instances
-            .as_mut()
-            .and_then(|m| m.get_mut(name))
-            .and_then(Entry::valid_mut)
-            .ok_or_else(|| format!("'{name}' is neither an asset nor an instance with a body"))?;
-        inst.body.size = Some(size);
-        inst.body.extra.shift_remove("size");
-        Ok(())
-    })
 }
 
 /// Removes instance `name` from the simulation, and relation entries naming the instance itself.

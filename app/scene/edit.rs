@@ -131,7 +131,7 @@ pub(super) fn sim_mut(env: &mut Environment) -> Option<&mut Simulation> {
 }
 
 /// Every understood instance, mutably, with its name.
-pub(super) fn instances_mut(env: &mut Environment) -> Vec<(&str, &mut Instance)> {
+fn instances_mut(env: &mut Environment) -> Vec<(&str, &mut Instance)> {
     sim_mut(env)
         .and_then(|s| s.instances.as_mut())
         .map(|m| {

@@ -124,7 +124,7 @@ pub fn layout_findings(env: &Environment) -> Vec<SceneFinding> {
         let Some((polygon, z)) = polygon_of(b) else {
             continue;
         };
-        let container = b.extra.get("kind").and_then(Value::as_str) == Some("container");
+        let container = b.is_container();
         assets.push((
             Solid {
                 name: name.to_string(),

@@ -34,8 +34,7 @@ mod validate;
 pub use author::{
     add_asset_at, add_asset_from, add_object_from, duplicate, free_name, free_spot_on,
     new_scene_environment, palette, palette_error, remove_instance, rename_instance,
-    scene_uses_prefixes, set_body_size, spot_in_front_of, DuplicateKind, Palette, Template,
-    NEW_SCENE_LOCATION,
+    scene_uses_prefixes, spot_in_front_of, DuplicateKind, Palette, Template, NEW_SCENE_LOCATION,
 };
 pub use derive::{
     default_asset_body, default_object_body, derive_simulation, derive_world, DefaultBody,

@@ -122,6 +122,13 @@ pub struct Instance {
     pub body: Body,
 }
 
+impl Body {
+    /// Whether the asset is an open container things can be put into (`"kind": "container"`).
+    pub fn is_container(&self) -> bool {
+        self.extra.get("kind").and_then(Value::as_str) == Some("container")
+    }
+}
+
 impl Instance {
     /// A hidden property, e.g. `contains_liquid`.
     pub fn hidden_property(&self, key: &str) -> Option<&Value> {

@@ -1142,7 +1142,8 @@ impl ActionRun {
         // A stop from which the object lies beyond the stretched arm cannot work: skip its IK (a sound
         // bound, so the stop found is the one the full search finds).
         let bound = ArmBound::of(world, ctx, i);
-        if bound.allows(b, &target_of(world, i)) && self.grasp_reachable_from(i, b, world, ctx) {
+        let target = world.object_center(i);
+        if bound.allows(b, &target) && self.grasp_reachable_from(i, b, world, ctx) {
             return None;
         }
         let step = 0.05;
@@ -1166,7 +1167,7 @@ impl ActionRun {
                 .assets
                 .iter()
                 .all(|a| footprint_distance(a, &centre) >= BASE_RADIUS + BASE_CLEARANCE);
-            let within = bound.allows(stop, &target_of(world, i));
+            let within = bound.allows(stop, &target);
             if clear && within && self.grasp_reachable_from(i, stop, world, ctx) {
                 return Some(stop);
             }
@@ -1189,7 +1190,7 @@ impl ActionRun {
             (world.robot.base, world.robot.q.clone(), world.tool_link);
         world.robot.base = base;
         let bound = ArmBound::of(world, ctx, i);
-        let short = bound.shortfall(base, &target_of(world, i));
+        let short = bound.shortfall(base, &world.object_center(i));
         let out = if short.is_none() && run.grasp_reachable_from(i, base, world, ctx) {
             Ok(None)
         } else if let Some(stop) = run.stop_in_reach(i, world, ctx) {
@@ -1702,10 +1703,6 @@ fn nearer(world: &World, pose: Isometry3<f64>, max: f64) -> Isometry3<f64> {
     }
     let q = Vector3::new(b[0], b[1], p.z) + d.normalize() * max;
     Isometry3::from_parts(Translation3::from(q), pose.rotation)
-}
-
-fn target_of(world: &World, i: usize) -> Point3<f64> {
-    world.object_center(i)
 }
 
 /// Where a grasp of one object can be made from, as far as the stretched arms tell: for each arm that
